@@ -1,6 +1,6 @@
 # ciid::sim: stepping of a robot with frictional contact (the physics of ciid-sim), scenes, the
 # offline runner; and the ciid-sim executable.
-add_library(ciid_sim src/simulator.cpp src/scene.cpp src/contact_adapter.cpp src/offline.cpp)
+add_library(ciid_sim src/simulator.cpp src/scene.cpp src/contact_adapter.cpp src/offline.cpp src/fault.cpp)
 add_library(ciid::sim ALIAS ciid_sim)
 target_include_directories(ciid_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

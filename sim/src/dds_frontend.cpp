@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "ciid/common/config_error.hpp"
 #include "ciid/transport/endpoints.hpp"
@@ -87,14 +88,16 @@ void DdsFrontend::publish(const Eigen::VectorXd& q, const Eigen::VectorXd& v, co
       j.velocity()[s] = v(d.voff + k);
       j.effort()[s] = tau(k);
     }
+    if (faults_.nan_joint >= 0 && faults_.nan_joint < d.nj)
+      j.position()[static_cast<std::size_t>(faults_.nan_joint)] = std::numeric_limits<double>::quiet_NaN();
   }
   d.st.header().stamp_ns(static_cast<std::uint64_t>(now_ns));
   // With CAN driving the joints the daemon takes only the base from DDS (rt/ciid/base_state).
-  if (joints_) {
+  if (joints_ && !faults_.freeze_state) {
     d.st.header().seq(++d.seq);
     if (d.state->publish(d.st)) ++published_;
   }
-  if (d.base) {
+  if (d.base && !faults_.freeze_base_state) {
     d.bs.base() = b;
     d.bs.header().stamp_ns(static_cast<std::uint64_t>(now_ns));
     d.bs.header().seq(++d.base_seq);

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "ciid/dynamics/model.hpp"
+#include "ciid/sim/fault.hpp"
 
 namespace ciid::sim {
 
@@ -35,6 +36,9 @@ class DdsFrontend {
   // zero) when there is no command or it is older than the timeout. RT-safe.
   bool command_torque(const Eigen::VectorXd& q, const Eigen::VectorXd& v, std::int64_t now_ns,
                       Eigen::VectorXd& tau) noexcept;
+  // Fault injection (ciid/sim/fault.hpp): from now on, publish() skips the frozen streams and puts
+  // NaN in the position of faults.nan_joint. RT-safe.
+  void set_stream_faults(const StreamFaults& faults) noexcept { faults_ = faults; }
   bool joints() const noexcept { return joints_; }
   std::uint64_t states_published() const noexcept { return published_; }
 
@@ -42,6 +46,7 @@ class DdsFrontend {
   struct Impl;
   std::unique_ptr<Impl> impl_;
   bool joints_;
+  StreamFaults faults_;
   std::uint64_t published_ = 0;
 };
 

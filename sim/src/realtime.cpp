@@ -125,9 +125,12 @@ RealtimeReport run_realtime(const RealtimeOptions& opt, const std::atomic<bool>&
   }
   std::unique_ptr<CanFrontend> can;
   if (!in.can_config.empty()) {
-    can = std::make_unique<CanFrontend>(model, in.can_config);
+    can = std::make_unique<CanFrontend>(model, in.can_config, scene.faults, opt.config);
     can->set_state(sim->q(), sim->v());
+    can->update_faults(sim->time());
   }
+  check_fault_interfaces(scene.faults, can != nullptr, dds && dds->joints(),
+                         dds && model.floating_base && in.dds_options.base_state, opt.config);
   if (opt.duration && (!(*opt.duration >= 0.0) || !std::isfinite(*opt.duration)))
     throw ConfigError(opt.config, "duration", "must be >= 0");
 
@@ -182,6 +185,8 @@ RealtimeReport run_realtime(const RealtimeOptions& opt, const std::atomic<bool>&
     if (sim->step() == StepStatus::kFailed) ++r.steps_failed;
     ++r.steps;
     if (can) can->set_state(sim->q(), sim->v());
+    if (can) can->update_faults(sim->time());  // the scene's fault schedule, on sim time
+    if (dds) dds->set_stream_faults(stream_faults(scene.faults, sim->time()));
     const std::int64_t after = now_ns();
     if (dds && slot % publish_every == 0) dds->publish(sim->q(), sim->v(), sim->applied_torque(), after);
     // Late: skip the missed slots (the physics then runs slower than the wall clock, as a

@@ -137,16 +137,36 @@ void apply_overrides(YAML::Node& root, const std::vector<std::string>& overrides
     std::vector<std::string> parts;
     std::stringstream ss(key);
     for (std::string part; std::getline(ss, part, '.');) parts.push_back(part);
+    // A number indexes a list (faults.0.at); yaml-cpp would otherwise turn the list into a map.
+    auto index_of = [](const std::string& p) -> long {
+      if (p.empty() || p.size() > 6 || p.find_first_not_of("0123456789") != std::string::npos) return -1;
+      return std::stol(p);
+    };
     YAML::Node node = root;
     for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
-      YAML::Node next = node[parts[i]];
+      YAML::Node next;
+      if (node.IsSequence()) {
+        const long ix = index_of(parts[i]);
+        if (ix < 0 || static_cast<std::size_t>(ix) >= node.size())
+          throw ConfigError(file, key, "'" + parts[i] + "' is not an index of the list");
+        next.reset(node[static_cast<std::size_t>(ix)]);
+      } else {
+        next.reset(node[parts[i]]);
+      }
       if (!next) throw ConfigError(file, key, "no such key '" + parts[i] + "' (and not a parameter)");
       node.reset(next);
     }
+    if (node.IsSequence()) {
+      const long ix = index_of(parts.back());
+      if (ix < 0 || static_cast<std::size_t>(ix) >= node.size())
+        throw ConfigError(file, key, "'" + parts.back() + "' is not an index of the list");
+      node[static_cast<std::size_t>(ix)] = value;
+      continue;
+    }
     if (!node.IsMap()) throw ConfigError(file, key, "cannot set a key inside a non-map");
-    static const char* const kTopLevel[] = {"robot",   "environment", "environment_file",
-                                            "contact", "control",     "pushes",
-                                            "sim",     "duration",    "parameters"};
+    static const char* const kTopLevel[] = {
+        "robot", "environment", "environment_file", "contact", "control",   "pushes",
+        "sim",   "duration",    "parameters",       "faults",  "interfaces"};
     if (parts.size() == 1 &&
         std::find(std::begin(kTopLevel), std::end(kTopLevel), key) == std::end(kTopLevel))
       throw ConfigError(file, key, "unknown top-level key or parameter");
@@ -308,6 +328,18 @@ Scene load_scene(const std::filesystem::path& file, const std::vector<std::strin
       if (p.duration < 0.0) throw ConfigError(f, k + "duration", "must be >= 0");
       sc.pushes.push_back(p);
     }
+  }
+  // ---- faults: pushes go to the physics, the rest to the interfaces ----
+  sc.faults = parse_faults(root, *model, f);
+  for (const FaultSpec& fs : sc.faults) {
+    if (fs.type != FaultType::kPush) continue;
+    Push p;
+    p.frame = dynamics::find_frame(*model, fs.target);
+    p.force = fs.force;
+    p.torque = fs.torque;
+    p.start = fs.at;
+    p.duration = fs.duration;
+    sc.pushes.push_back(p);
   }
   sc.model = std::move(model);
   return sc;

@@ -1,5 +1,6 @@
 ciid_add_test(NAME test_sim_physics SOURCES physics_test.cpp LIBS ciid::sim ALLOC_COUNTER)
 ciid_add_test(NAME test_sim_scene SOURCES scene_test.cpp LIBS ciid::sim)
+ciid_add_test(NAME test_sim_fault SOURCES fault_test.cpp LIBS ciid::sim ALLOC_COUNTER)
 # The executable end to end: exit code and JSON summary.
 add_test(NAME ciid_sim_offline_ball_drop
          COMMAND ciid-sim --offline --config ${PROJECT_SOURCE_DIR}/configs/scenes/ball_drop.yaml --duration 0.2 --json)

@@ -34,7 +34,9 @@ std::filesystem::path write_scene() {
   const auto scenes = ciid::test::config_path("scenes");
   YAML::Node s = YAML::LoadFile((scenes / "panda_rest.yaml").string());
   s["robot"]["urdf"] = (scenes / s["robot"]["urdf"].as<std::string>()).lexically_normal().string();
-  s["environment_file"] = (scenes / s["environment_file"].as<std::string>()).lexically_normal().string();
+  // Free flight, no table: the arm falls while the drivers are still disabled, and landing on the
+  // table would wedge the pad (the sim has no joint end stops; tests/sim/physics_test.cpp).
+  s.remove("environment_file");
   s["control"]["mode"] = "zero";
   s["interfaces"]["can"]["config"] = ciid::test::config_path("hw/panda_vcan_buses.yaml").string();
   s["interfaces"]["can"]["poll_us"] = 200;
@@ -90,14 +92,21 @@ TEST(FrontendCan, DriversHoldWithPdAndTimeOutToZeroTorque) {
     sim.join();
     FAIL() << "the emulated drivers never answered enable";
   }
-  // The drivers report the simulated joints; PD hold (kp 400, kd 4: within the MIT ranges) brings the arm
-  // back.
-  const int fresh = run_for(*sys, 3000ms, 400.0, 4.0);
-  // The vcan-vm guest runs the physics well below real time (about a third here), so the phases
-  // are long and the bounds relative: held, then clearly further away once the torque is gone.
+  // The drivers report the simulated joints; PD hold (kp 400, kd 5: within the MIT ranges) brings the arm
+  // back from wherever its fall took it. The vcan-vm guest runs the physics well below real time
+  // (about a third) and the arm may have fallen for seconds (wrist torques saturate at 12-18 N·m),
+  // so the hold is given up to 15 s of wall clock to converge, checked every 0.5 s.
+  int fresh = 0;
+  double held = 1e9;
+  const auto hold_end = Clock::now() + 15s;
+  while (Clock::now() < hold_end && held >= 0.1) {
+    fresh += run_for(*sys, 500ms, 400.0, 5.0);
+    held = max_deviation(*sys);
+  }
   EXPECT_GT(fresh, 50) << "too few ticks with every reply fresh";
-  const double held = max_deviation(*sys);
-  EXPECT_LT(held, 0.2);
+  EXPECT_LT(held, 0.1) << "the PD hold through the emulated drivers did not converge";
+  fresh += run_for(*sys, 500ms, 400.0, 5.0);
+  EXPECT_LT(max_deviation(*sys), 0.1) << "and it stays held";
   // Go silent: the drivers' 0.1 s timeout drops the torque and the arm falls. (Zero gains giving
   // zero torque is hw's EmulatedMotor, tested there; re-holding after a long free fall is not
   // reliable here, the arm can swing past a full turn.)

@@ -42,12 +42,15 @@ std::uint32_t test_domain() { return 150u + static_cast<std::uint32_t>(getpid() 
 std::string test_ns() { return "simio" + std::to_string(getpid()); }
 
 // panda_rest.yaml with absolute paths, the scene's own PD hold off (the commands are the drivers'
-// only input) and an interfaces section on this test's domain.
+// only input), an interfaces section on this test's domain, and the floor instead of the sanding
+// table: the test's falls are free falls. (With the table the pad lands on it 0.14 s into a fall,
+// the arm folds over it past joint 6's end stop, which the sim does not model, and the PD re-hold
+// then wedges the pad against the table: tests/sim/physics_test.cpp, PandaFallenOntoTheTable....)
 std::filesystem::path write_scene(const std::string& tag, double command_timeout = 0.1) {
   const auto scenes = ciid::test::config_path("scenes");
   YAML::Node s = YAML::LoadFile((scenes / "panda_rest.yaml").string());
   s["robot"]["urdf"] = (scenes / s["robot"]["urdf"].as<std::string>()).lexically_normal().string();
-  s["environment_file"] = (scenes / s["environment_file"].as<std::string>()).lexically_normal().string();
+  s["environment_file"] = ciid::test::config_path("environments/flat_ground.yaml").string();
   s["control"]["mode"] = "zero";
   s["interfaces"]["dds"]["domain"] = test_domain();
   s["interfaces"]["dds"]["namespace"] = test_ns();
@@ -141,10 +144,7 @@ void loop_enter() { ciid::test::start_counting_allocations(); }
 std::size_t g_allocations = 0;
 void loop_exit() { g_allocations = ciid::test::stop_counting_allocations(); }
 
-// DISABLED on main: after the 0.7 s fall the PD re-hold does not bring the Panda back within
-// 0.08 rad (measured 2.67 rad, every run on main at 12:55 on 2026-12-13; the CAN twin of this test
-// fails the same way). Under investigation in issue 8; run with --gtest_also_run_disabled_tests.
-TEST(FrontendDds, DISABLED_PdCommandHoldsZeroCommandFallsTimeoutZeroesTorqueWithoutAllocating) {
+TEST(FrontendDds, PdCommandHoldsZeroCommandFallsTimeoutZeroesTorqueWithoutAllocating) {
   const auto scene = write_scene("hold");
   tr::Participant peer(peer_options());
   tr::Subscriber<msg::RobotState> state(peer, state_options());

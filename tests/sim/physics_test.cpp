@@ -301,6 +301,41 @@ TEST(SimPhysics, AdmmAndPgsAgreeOnTheContactProblemsOfRealSteps) {
   EXPECT_GT(compared, 50);
 }
 
+// Why a Panda PD re-hold after a 0.7 s fall can fail (tests/sim/frontend_dds_test.cpp once did):
+// with the sanding table, the pad lands on the table 0.14 s into the fall and the arm folds over
+// it; the sim has no joint end stops, so joint 6 turns to ~4.4 rad (URDF upper limit 3.75) and
+// joint 4 to ~-3.8 (lower limit -3.07). From there the PD's way back presses the pad into the table:
+// it sticks under a normal force of a few hundred N, a true static equilibrium, not a solver fault.
+// Without the table the same fall and re-hold ends within g(q)/kp of the target.
+double rehold_after_fall(const std::vector<std::string>& overrides, double* pad_force, double* q6,
+                         double* speed) {
+  Scene sc = scene("panda_rest.yaml", overrides);
+  auto sim = ciid::sim::make_simulator(sc);
+  ciid::sim::PdHold off = sc.pd;
+  off.enabled = false;
+  sim->set_pd_hold(off);
+  for (int k = 0; k < 700; ++k) EXPECT_NE(sim->step(), StepStatus::kFailed);
+  *q6 = sim->q()(5);
+  sim->set_pd_hold(sc.pd);
+  for (int k = 0; k < 1500; ++k) EXPECT_NE(sim->step(), StepStatus::kFailed);
+  *pad_force = sum_normal_impulse(*sim) / sc.settings.dt;
+  *speed = sim->v().norm();
+  return (sim->q() - sc.q0).lpNorm<Eigen::Infinity>();
+}
+
+TEST(SimPhysics, PandaFallenOntoTheTableIsWedgedByItsPadFreeFallReholds) {
+  double force = 0.0, q6 = 0.0, speed = 0.0;
+  const double on_table = rehold_after_fall({}, &force, &q6, &speed);
+  EXPECT_GT(q6, 3.7525 + 0.3) << "joint 6 went past its end stop (not modelled)";
+  EXPECT_GT(on_table, 1.0);
+  EXPECT_GT(force, 100.0) << "the PD presses the pad into the table";
+  EXPECT_LT(speed, 1e-6) << "and it stays there: a static equilibrium";
+  const double free =
+      rehold_after_fall({"environment_file=../environments/flat_ground.yaml"}, &force, &q6, &speed);
+  EXPECT_LT(free, 0.08);
+  EXPECT_EQ(force, 0.0);
+}
+
 TEST(SimPhysics, StepDoesNotAllocate) {
   // With joint friction, so that its solve is covered too.
   const Scene sc = scene("go2_drop.yaml", {"robot.joints.friction=0.1"});

@@ -12,6 +12,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "ciid/dynamics/model.hpp"
+#include "ciid/sim/fault.hpp"
 #include "ciid/sim/simulator.hpp"
 
 namespace ciid::sim {
@@ -23,14 +24,16 @@ struct Scene {
   Eigen::VectorXd q0, v0;  // initial state (nq, nv)
   JointProperties joints;
   PdHold pd;
-  std::vector<Push> pushes;
+  std::vector<Push> pushes;       // the scene's `pushes:` plus every `push` fault of `faults:`
+  std::vector<FaultSpec> faults;  // the `faults:` schedule (docs/scenes.md), pushes included
   SimSettings settings;
   double duration = 1.0;  // default run length (s), `duration:` in the file
 };
 
 // Applies "key=value" overrides to a parsed scene document: a key naming an entry of the top-level
 // `parameters:` map sets that parameter; any other key is a dotted path (e.g. sim.substeps,
-// robot.initial.position) whose node is replaced by the value parsed as YAML.
+// robot.initial.position, faults.0.at: a number indexes a list) whose node is replaced by the value
+// parsed as YAML.
 void apply_overrides(YAML::Node& root, const std::vector<std::string>& overrides, const std::string& file);
 
 // Loads a scene: parses the YAML, applies overrides, substitutes "$name" strings by the parameter
