@@ -15,11 +15,21 @@ ciid_add_test(NAME test_sim_mujoco_crosscheck SOURCES mujoco_crosscheck_test.cpp
 ciid_add_test(NAME test_sim_frontend_dds SOURCES frontend_dds_test.cpp LIBS ciid_sim_rt ALLOC_COUNTER TIMEOUT 120)
 target_compile_definitions(test_sim_frontend_dds PRIVATE CIID_SIM_EXE="$<TARGET_FILE:ciid-sim>")
 add_dependencies(test_sim_frontend_dds ciid-sim)
-# Real-time mode with the motor drivers on vcan: only where vcan0..3 exist. Built but NOT registered
-# with CTest yet: in the vcan-vm guest the physics runs well below real time and the PD-hold bound
-# fails intermittently. By hand: scripts/run-can-tests.sh build/tests/sim/test_sim_frontend_can
+# Real-time mode with the motor drivers on vcan, and the CAN fault injection (sim level, against
+# ciidd's core end to end, SIGKILL of a commander): need vcan0..3, so they run as the single CTest
+# entry sim_can_vm_suite through scripts/run-can-tests.sh (directly where vcan exists, else in the
+# QEMU guest of ${CIID_SHARED_DIR}/tools/vcan-vm; it fails loudly when neither is possible).
 add_executable(test_sim_frontend_can frontend_can_test.cpp)
 target_link_libraries(test_sim_frontend_can PRIVATE ciid_sim_rt ciid::test_common GTest::gtest GTest::gtest_main
                                                     ciid::options)
 target_compile_definitions(test_sim_frontend_can PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                          CIID_SHARED_DIR="${CIID_SHARED_DIR}")
+add_executable(test_sim_fault_can fault_can_test.cpp)
+target_link_libraries(test_sim_fault_can PRIVATE ciid_sim_rt ciid::daemon ciid::hw ciid::test_common GTest::gtest
+                                                 GTest::gtest_main ciid::options)
+target_compile_definitions(test_sim_fault_can PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                      CIID_SHARED_DIR="${CIID_SHARED_DIR}")
+add_test(NAME sim_can_vm_suite
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/run-can-tests.sh --shared-dir ${CIID_SHARED_DIR}
+                 $<TARGET_FILE:test_sim_frontend_can> --and $<TARGET_FILE:test_sim_fault_can>)
+set_tests_properties(sim_can_vm_suite PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE LABELS "can")

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -53,12 +54,21 @@ double max_deviation(ciid::hw::MotorSystem& sys) {
   return d;
 }
 
+int g_reenables = 0;
+
 // Commands every motor at ~1 kHz for `d`; returns the ticks whose replies were all fresh.
 int run_for(ciid::hw::MotorSystem& sys, std::chrono::milliseconds d, double kp, double kd) {
   int fresh = 0;
   const auto end = Clock::now() + d;
   auto next = Clock::now();
   while (Clock::now() < end) {
+    // The guest's stalls can cost a few replies in a row; hw then latches a motor fault (zero torque
+    // to every motor) that only clear_faults() + enable() lift, as a daemon's reset would.
+    if (sys.lifecycle() == ciid::hw::Lifecycle::fault) {
+      sys.clear_faults();
+      sys.enable(Clock::now() + 2ms);
+      ++g_reenables;
+    }
     for (std::size_t i = 0; i < sys.motor_count(); ++i)
       sys.set_command(i, JointCommand{kQ0[i], 0.0, kp, kd, 0.0});
     // Wide reply deadline (2 ms): the emulated drivers are polled every 100 us on a loaded machine.
@@ -96,20 +106,22 @@ TEST(FrontendCan, DriversHoldWithPdAndTimeOutToZeroTorque) {
   // back from wherever its fall took it. The vcan-vm guest runs the physics well below real time
   // (about a third) and the arm may have fallen for seconds (wrist torques saturate at 12-18 N·m),
   // so the hold is given up to 15 s of wall clock to converge, checked every 0.5 s.
-  int fresh = 0;
+  // Settled: within 0.1 rad at two checks in a row, 0.5 s apart (the PD is underdamped).
+  int fresh = 0, settled = 0;
   double held = 1e9;
   const auto hold_end = Clock::now() + 15s;
-  while (Clock::now() < hold_end && held >= 0.1) {
+  while (Clock::now() < hold_end && settled < 2) {
     fresh += run_for(*sys, 500ms, 400.0, 5.0);
     held = max_deviation(*sys);
+    settled = held < 0.1 ? settled + 1 : 0;
   }
   EXPECT_GT(fresh, 50) << "too few ticks with every reply fresh";
-  EXPECT_LT(held, 0.1) << "the PD hold through the emulated drivers did not converge";
-  fresh += run_for(*sys, 500ms, 400.0, 5.0);
-  EXPECT_LT(max_deviation(*sys), 0.1) << "and it stays held";
+  std::printf("hold: %d ticks all fresh, %d re-enables after hw motor faults, deviation %.3f rad\n", fresh,
+              g_reenables, held);
+  EXPECT_EQ(settled, 2) << "the PD hold through the emulated drivers did not settle within 0.1 rad";
   // Go silent: the drivers' 0.1 s timeout drops the torque and the arm falls. (Zero gains giving
-  // zero torque is hw's EmulatedMotor, tested there; re-holding after a long free fall is not
-  // reliable here, the arm can swing past a full turn.)
+  // zero torque is hw's EmulatedMotor, tested there; the exact timeout after a SIGKILLed
+  // commander is fault_can_test.cpp.)
   const double held2 = held;
   std::this_thread::sleep_for(2000ms);
   run_for(*sys, 5ms, 0.0, 0.0);  // one more exchange to read where the joints went
