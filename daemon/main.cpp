@@ -43,6 +43,9 @@ std::string status_line(const DaemonCore& core, const LoopRunner& loop) {
      << "; wake p50/p99/max " << s.wake_latency.p50_ns / 1000 << "/" << s.wake_latency.p99_ns / 1000 << "/"
      << s.wake_latency.max_ns / 1000 << " us; tick p50/p99/max " << s.tick_duration.p50_ns / 1000 << "/"
      << s.tick_duration.p99_ns / 1000 << "/" << s.tick_duration.max_ns / 1000 << " us";
+  if (s.lockstep) os << "; lockstep, " << s.lockstep_timeouts << " timeouts";
+  os << "; controller failures " << d.controller_failures << ", targets " << d.targets_accepted
+     << " accepted " << d.targets_rejected << " rejected";
   return os.str();
 }
 
@@ -66,40 +69,81 @@ int run(const DaemonConfig& cfg) {
   auto controller = make_controller(cfg);
 
   std::unique_ptr<RobotIo> io;
+  LockstepSync* sync = nullptr;
   std::function<void(const DaemonCore&, const LoopRunner&, double)> publish_diagnostics;
+#if CIID_DAEMON_HAVE_DDS
+  DdsIo* dds_raw = nullptr;
+  auto make_dds = [&] {
+    auto dds = std::make_unique<DdsIo>(dds_io_options(cfg));
+    dds_raw = dds.get();
+    publish_diagnostics = [raw = dds_raw](const DaemonCore& core, const LoopRunner& loop, double rate) {
+      const LoopStats s = loop.stats();
+      DiagnosticsInput in;
+      in.ticks = s.ticks;
+      in.overruns = s.overruns;
+      in.lockstep_timeouts = s.lockstep_timeouts;
+      in.lockstep = s.lockstep;
+      in.rate_hz = rate;
+      in.wake = s.wake_latency;
+      in.tick = s.tick_duration;
+      in.core = core.diagnostics();
+      in.mode = in.core.mode;
+      raw->publish_diagnostics(in);
+    };
+    if (cfg.lockstep.enabled) sync = dds_raw;
+    return dds;
+  };
+#endif
   switch (cfg.io) {
     case IoMode::kLoopback:
       io = std::make_unique<LoopbackIo>(n, 0.02, period_s);
       break;
     case IoMode::kDds: {
 #if CIID_DAEMON_HAVE_DDS
-      auto dds = std::make_unique<DdsIo>(dds_io_options(cfg));
-      DdsIo* raw = dds.get();
-      publish_diagnostics = [raw](const DaemonCore& core, const LoopRunner& loop, double rate) {
-        const LoopStats s = loop.stats();
-        raw->publish_diagnostics({s.ticks, s.overruns, rate, s.wake_latency, s.tick_duration, core.mode()});
-      };
-      io = std::move(dds);
+      io = make_dds();
       break;
 #else
       throw ciid::ConfigError(cfg.file.string(), "io.mode", "dds: this build has no DDS transport");
 #endif
     }
     case IoMode::kCan:
-#if CIID_DAEMON_HAVE_CAN
-      // Motors on CAN; the base state over DDS is not wired in yet (fixed-base robots only).
-      io = std::make_unique<CanIo>(cfg);
+#if CIID_DAEMON_HAVE_CAN && CIID_DAEMON_HAVE_DDS
+      if (cfg.lockstep.enabled)
+        throw ciid::ConfigError(cfg.file.string(), "lockstep.enabled",
+                                "lockstep over CAN is not implemented yet (io.mode dds only)");
+      // Motors on CAN; base state, targets, mode requests, trace and diagnostics over DDS.
+      io = std::make_unique<CanDdsIo>(std::make_unique<CanIo>(cfg), make_dds());
       break;
 #else
-      throw ciid::ConfigError(cfg.file.string(), "io.mode", "can: this build has no CAN drivers");
+      throw ciid::ConfigError(cfg.file.string(), "io.mode", "can: this build has no CAN drivers or no DDS");
 #endif
   }
-  CoreSettings cs{command_limits(cfg), joint_limits(cfg), cfg.safety.thresholds, cfg.safety.state_machine};
+  CoreSettings cs{command_limits(cfg), joint_limits(cfg), cfg.safety.thresholds, cfg.safety.state_machine,
+                  cfg.lockstep.activate_at_tick};
   DaemonCore core(std::move(cs), *io, *controller);
-  LoopRunner loop(cfg.loop, core);
+  LoopSettings ls = cfg.loop;
+  ls.lockstep_timeout_ns = cfg.lockstep.timeout_ns;
+#if CIID_DAEMON_HAVE_DDS
+  if (sync != nullptr) {
+    // Tick 0 waits for the simulator; with trace_readers, also for the recorders, so a recording
+    // starts at tick 0 and two runs can be compared row by row.
+    std::cerr << "ciidd: lockstep: waiting for the simulator"
+              << (cfg.lockstep.trace_readers
+                      ? " and " + std::to_string(cfg.lockstep.trace_readers) + " trace reader(s)"
+                      : "")
+              << "\n";
+    if (!dds_raw->wait_for_peers(cfg.lockstep.trace_readers, std::chrono::milliseconds(static_cast<long>(
+                                                                 cfg.lockstep.start_timeout_s * 1000)))) {
+      std::cerr << "ciidd: lockstep: no simulator (or trace reader) matched within "
+                << cfg.lockstep.start_timeout_s << " s (lockstep.start_timeout_s)\n";
+      return 1;
+    }
+  }
+#endif
+  LoopRunner loop(ls, core, sync);
   const RtSetupReport rt = loop.start();
   for (const auto& w : rt.warnings) std::cerr << "ciidd: warning: " << w << "\n";
-  std::cerr << "ciidd: loop running at " << cfg.rate_hz << " Hz"
+  std::cerr << "ciidd: loop running at " << cfg.rate_hz << " Hz" << (sync ? " (lockstep)" : "")
             << (rt.scheduler_applied ? ", SCHED_FIFO " + std::to_string(cfg.loop.priority) : ", SCHED_OTHER")
             << (rt.affinity_applied ? ", cpu " + std::to_string(cfg.loop.cpu) : "")
             << (rt.memory_locked ? ", memory locked" : "") << "\n";

@@ -301,8 +301,9 @@ DaemonConfig parse_config(const YAML::Node& root, const std::filesystem::path& f
                           const std::vector<std::string>& overridden_keys) {
   const Reader r(file.string(), overridden_keys);
   if (!root.IsMap()) r.fail("", root, "the file must be a YAML mapping");
-  r.only_keys(root, "",
-              {"robot", "io", "loop", "dds", "motors", "safety", "controller", "systemd", "shutdown"});
+  r.only_keys(
+      root, "",
+      {"robot", "io", "loop", "dds", "motors", "safety", "controller", "systemd", "shutdown", "lockstep"});
   DaemonConfig c;
   c.file = file;
 
@@ -414,6 +415,19 @@ DaemonConfig parse_config(const YAML::Node& root, const std::filesystem::path& f
   r.only_keys(sd, "systemd", {"notify", "status_period_s"});
   c.systemd.notify = r.get<bool>(sd, "systemd", "notify", true);
   c.systemd.status_period_s = r.positive(sd, "systemd", "status_period_s", 1.0);
+
+  const YAML::Node ls = root["lockstep"];
+  r.only_keys(ls, "lockstep",
+              {"enabled", "timeout_ms", "start_timeout_s", "trace_readers", "activate_at_tick"});
+  c.lockstep.enabled = r.get<bool>(ls, "lockstep", "enabled", false);
+  c.lockstep.timeout_ns = static_cast<std::int64_t>(r.positive(ls, "lockstep", "timeout_ms", 1000.0) * 1e6);
+  c.lockstep.start_timeout_s = r.positive(ls, "lockstep", "start_timeout_s", 30.0);
+  c.lockstep.trace_readers = r.get<std::uint32_t>(ls, "lockstep", "trace_readers", 0);
+  c.lockstep.activate_at_tick = r.get<std::int64_t>(ls, "lockstep", "activate_at_tick", -1);
+  if (c.lockstep.activate_at_tick < -1)
+    r.fail("lockstep.activate_at_tick", ls["activate_at_tick"], "must be -1 (off) or a tick >= 0");
+  if (c.lockstep.enabled && c.io == IoMode::kLoopback)
+    r.fail("lockstep.enabled", ls["enabled"], "lockstep needs a simulator: io.mode dds or can");
 
   const YAML::Node sh = root["shutdown"];
   r.only_keys(sh, "shutdown", {"timeout_s"});

@@ -5,7 +5,11 @@
 namespace ciid::daemon {
 
 DaemonCore::DaemonCore(CoreSettings settings, RobotIo& io, Controller& controller)
-    : io_(io), controller_(controller), n_(settings.command.size()), sm_(settings.state_machine) {
+    : io_(io),
+      controller_(controller),
+      n_(settings.command.size()),
+      sm_(settings.state_machine),
+      activate_at_tick_(settings.activate_at_tick) {
   if (n_ == 0 || settings.joints.size() != n_)
     throw std::invalid_argument("DaemonCore: one limit set per motor");
   state_.resize(n_);
@@ -21,6 +25,11 @@ bool DaemonCore::step(std::int64_t now_ns) noexcept {
   Request request = requests_.take();
   const Request remote = io_.poll_request();
   if (request == Request::kNone) request = remote;
+  if (request == Request::kNone && !auto_activated_ && activate_at_tick_ >= 0 &&
+      ticks_ >= static_cast<std::uint64_t>(activate_at_tick_) && sm_.mode() == Mode::kConfigured)
+    request = Request::kActivate;
+  // Freshest targets win; the controller checks them and applies them in update().
+  if (io_.poll_targets(targets_in_)) controller_.offer_targets(targets_in_, now_ns);
 
   FaultInputs fi;
   fi.now_ns = now_ns;
@@ -46,6 +55,7 @@ bool DaemonCore::step(std::int64_t now_ns) noexcept {
     // A fresh activation: never replay a command from before, start target timing now.
     filter_.clear_last_safe();
     activated_ns_ = now_ns;
+    auto_activated_ = true;  // activate_at_tick acts once: never again after a fault and reset
     controller_.activate(state_);
   }
 
@@ -66,6 +76,9 @@ bool DaemonCore::step(std::int64_t now_ns) noexcept {
   tr.enabled = out.motors_enabled;
   tr.wake_latency_ns = wake_latency_ns_;
   tr.tick_duration_ns = last_tick_duration_ns_;
+  tr.lockstep = lockstep_;
+  tr.report = controller_ran_ ? controller_.report() : nullptr;
+  if (tr.report != nullptr && tr.report->valid) publish_report(*tr.report);
   io_.trace(tr);
   ++ticks_;
   publish(out);
@@ -73,8 +86,11 @@ bool DaemonCore::step(std::int64_t now_ns) noexcept {
 }
 
 bool DaemonCore::on_tick(const TickInfo& info) noexcept {
-  wake_latency_ns_ = info.wake_ns - info.deadline_ns;
-  const bool more = step(info.wake_ns);
+  // Lockstep: the tick's time is the lockstep clock (the same every run); the measured wait for
+  // the simulator stands in for the wake-up latency.
+  lockstep_ = info.lockstep;
+  wake_latency_ns_ = info.lockstep ? info.waited_ns : info.wake_ns - info.deadline_ns;
+  const bool more = step(info.lockstep ? info.deadline_ns : info.wake_ns);
   last_tick_duration_ns_ = monotonic_now_ns() - info.wake_ns;
   return more;
 }
@@ -91,6 +107,8 @@ void DaemonCore::publish(const StateMachineOutput& out) noexcept {
   ticks_pub_.store(ticks_, r);
   rejected_.store(sm_.rejected_requests(), r);
   ctrl_fail_pub_.store(controller_failures_, r);
+  tgt_ok_.store(controller_.targets_accepted(), r);
+  tgt_bad_.store(controller_.targets_rejected(), r);
   const FilterCounters& fc = filter_.counters();
   clamped_.store(fc.clamped, r);
   nonfinite_.store(fc.nonfinite, r);
@@ -99,6 +117,24 @@ void DaemonCore::publish(const StateMachineOutput& out) noexcept {
   for (std::size_t i = 0; i < kFaultKindCount; ++i)
     occurrences_[i].store(monitor_.occurrences(static_cast<FaultKind>(i)), r);
   state_age_.store(monitor_.stale().age_ns(), r);
+}
+
+void DaemonCore::publish_report(const ControllerReport& rep) noexcept {
+  constexpr auto r = std::memory_order_relaxed;
+  solve_hist_.record(static_cast<std::int64_t>(rep.solve_time_us * 1e3));
+  rep_status_.store(rep.status, r);
+  rep_solver_.store(rep.solver_status, r);
+  rep_inner_.store(rep.inner_iterations, r);
+  rep_outer_.store(rep.outer_iterations, r);
+  rep_nc_.store(rep.n_contacts, r);
+  rep_primal_.store(rep.primal_residual, r);
+  rep_dual_.store(rep.dual_residual, r);
+  rep_compl_.store(rep.complementarity, r);
+  for (std::size_t c = 0; c < kMaxContacts; ++c) {
+    rep_mode_[c].store(static_cast<std::uint8_t>(rep.contact_mode[c]), r);
+    for (std::size_t k = 0; k < 3; ++k) rep_impulse_[c][k].store(rep.contact_impulse[c][k], r);
+  }
+  rep_valid_.store(true, r);
 }
 
 CoreDiagnostics DaemonCore::diagnostics() const noexcept {
@@ -120,9 +156,26 @@ CoreDiagnostics DaemonCore::diagnostics() const noexcept {
   d.ticks = ticks_pub_.load(r);
   d.rejected_requests = rejected_.load(r);
   d.controller_failures = ctrl_fail_pub_.load(r);
+  d.targets_accepted = tgt_ok_.load(r);
+  d.targets_rejected = tgt_bad_.load(r);
   d.filter = {clamped_.load(r), nonfinite_.load(r), held_.load(r), fallback_.load(r)};
   for (std::size_t i = 0; i < kFaultKindCount; ++i) d.occurrences[i] = occurrences_[i].load(r);
   d.state_age_ns = state_age_.load(r);
+  SolverSummary& s = d.solver;
+  s.valid = rep_valid_.load(r);
+  s.status = rep_status_.load(r);
+  s.solver_status = rep_solver_.load(r);
+  s.inner_iterations = rep_inner_.load(r);
+  s.outer_iterations = rep_outer_.load(r);
+  s.n_contacts = rep_nc_.load(r);
+  s.primal_residual = rep_primal_.load(r);
+  s.dual_residual = rep_dual_.load(r);
+  s.complementarity = rep_compl_.load(r);
+  for (std::size_t k = 0; k < kMaxContacts; ++k) {
+    s.contact_mode[k] = rep_mode_[k].load(r);
+    for (std::size_t a = 0; a < 3; ++a) s.contact_impulse[k][a] = rep_impulse_[k][a].load(r);
+  }
+  d.solve_time = solve_hist_.summary();
   return d;
 }
 

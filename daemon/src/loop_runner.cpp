@@ -48,7 +48,8 @@ NextSlot next_slot(std::int64_t t0_ns, std::int64_t period_ns, std::uint64_t cur
   return {m, m - candidate};
 }
 
-LoopRunner::LoopRunner(LoopSettings settings, TickHandler& handler) : settings_(settings), handler_(handler) {
+LoopRunner::LoopRunner(LoopSettings settings, TickHandler& handler, LockstepSync* sync)
+    : settings_(settings), handler_(handler), sync_(sync) {
   if (settings_.period_ns <= 0) throw std::invalid_argument("LoopRunner: period must be positive");
 }
 
@@ -130,7 +131,10 @@ void LoopRunner::thread_main() {
   prefault_stack(settings_.stack_prefault_bytes);
   setup_state_.store(1);
   setup_state_.notify_all();
-  run_loop();
+  if (sync_ != nullptr)
+    run_lockstep();
+  else
+    run_loop();
   running_.store(false, std::memory_order_release);
 }
 
@@ -166,11 +170,42 @@ void LoopRunner::run_loop() noexcept {
   }
 }
 
+// Lockstep: one tick per state of the simulator; no deadlines, nothing skipped (a tick whose state
+// did not come in time still runs, on the old state, and is counted).
+void LoopRunner::run_lockstep() noexcept {
+  const std::int64_t period = settings_.period_ns;
+  std::uint64_t tick = 0;
+  while (!stop_.load(std::memory_order_relaxed)) {
+    const std::int64_t start = monotonic_now_ns();
+    const bool got = sync_->wait_for_tick(tick, start + settings_.lockstep_timeout_ns, stop_);
+    if (!got && stop_.load(std::memory_order_relaxed)) break;
+    const std::int64_t wake = monotonic_now_ns();
+    wake_hist_.record(wake - start);
+    if (!got) {
+      overruns_.store(overruns_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+      lockstep_timeouts_.store(lockstep_timeouts_.load(std::memory_order_relaxed) + 1,
+                               std::memory_order_relaxed);
+    }
+    TickInfo info{tick, tick, kLockstepEpochNs + static_cast<std::int64_t>(tick) * period, wake, 0};
+    info.lockstep = true;
+    info.lockstep_state = got;
+    info.waited_ns = wake - start;
+    const bool keep_going = handler_.on_tick(info);
+    tick_hist_.record(monotonic_now_ns() - wake);
+    ++tick;
+    ticks_.store(tick, std::memory_order_relaxed);
+    heartbeat_.store(tick, std::memory_order_relaxed);
+    if (!keep_going) break;
+  }
+}
+
 LoopStats LoopRunner::stats() const noexcept {
   LoopStats s;
   s.ticks = ticks_.load(std::memory_order_relaxed);
   s.overruns = overruns_.load(std::memory_order_relaxed);
   s.missed_slots = missed_.load(std::memory_order_relaxed);
+  s.lockstep_timeouts = lockstep_timeouts_.load(std::memory_order_relaxed);
+  s.lockstep = sync_ != nullptr;
   s.wake_latency = wake_hist_.summary();
   s.tick_duration = tick_hist_.summary();
   return s;

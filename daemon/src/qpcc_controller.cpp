@@ -1,6 +1,10 @@
 #include "ciid/daemon/qpcc_controller.hpp"
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <set>
 
 #include "ciid/common/config_error.hpp"
@@ -9,6 +13,57 @@
 namespace ciid::daemon {
 
 namespace {
+TaskKind kind_of(control::TaskType t) noexcept {
+  switch (t) {
+    case control::TaskType::kFramePosition:
+      return TaskKind::kFramePosition;
+    case control::TaskType::kFrameOrientation:
+      return TaskKind::kFrameOrientation;
+    case control::TaskType::kFramePose:
+      return TaskKind::kFramePose;
+    case control::TaskType::kBasePose:
+      return TaskKind::kBasePose;
+    case control::TaskType::kCom:
+      return TaskKind::kCom;
+    case control::TaskType::kPosture:
+      return TaskKind::kPosture;
+    case control::TaskType::kContactForce:
+      return TaskKind::kContactForce;
+  }
+  return TaskKind::kNone;
+}
+
+ContactMode mode_of(qpcc::Mode m) noexcept {
+  switch (m) {
+    case qpcc::Mode::Stick:
+      return ContactMode::kStick;
+    case qpcc::Mode::Slide:
+      return ContactMode::kSlide;
+    case qpcc::Mode::Break:
+      return ContactMode::kBreak;
+  }
+  return ContactMode::kNone;
+}
+
+bool finite3(const std::array<double, 3>& a) noexcept {
+  return std::isfinite(a[0]) && std::isfinite(a[1]) && std::isfinite(a[2]);
+}
+
+// Writes position (3) then quaternion x y z w (4) from index `at` on.
+void put_pose(std::array<double, kTaskValues>& dst, std::size_t at, const Eigen::Vector3d* p,
+              const Eigen::Matrix3d* R) noexcept {
+  std::size_t k = at;
+  if (p != nullptr)
+    for (int i = 0; i < 3; ++i) dst[k++] = (*p)[i];
+  if (R != nullptr) {
+    const Eigen::Quaterniond q(*R);
+    dst[k++] = q.x();
+    dst[k++] = q.y();
+    dst[k++] = q.z();
+    dst[k++] = q.w();
+  }
+}
+
 std::vector<double> gain_list(const YAML::Node& c, const char* name, std::size_t n, const std::string& file) {
   const std::string key = std::string("controller.") + name;
   std::vector<double> v(n, 0.0);
@@ -85,7 +140,172 @@ QpccController::QpccController(std::unique_ptr<control::Controller> controller,
       targets_(ctrl_->make_targets()),
       state_(ctrl_->make_state()),
       cmd_(ctrl_->make_command()),
-      target_values_(6 * targets_.size(), 0.0) {}
+      target_values_(6 * targets_.size(), 0.0),
+      pending_(targets_),
+      scratch_(targets_),
+      pending_set_(targets_.size(), 0),
+      scratch_set_(targets_.size(), 0) {
+  report_.n_tasks = static_cast<std::uint32_t>(std::min(targets_.size(), kMaxTasks));
+  for (std::size_t t = 0; t < report_.n_tasks; ++t) report_.task_kind[t] = kind_of(ctrl_->tasks()[t].type);
+}
+
+bool QpccController::convert(const TaskTargetInput& in, std::size_t task,
+                             control::TaskTarget& out) const noexcept {
+  const control::TaskSpec& spec = ctrl_->tasks()[task];
+  if (in.kind != kind_of(spec.type) || in.gains_override) return false;
+  if (!finite3(in.position) || !finite3(in.linear_velocity) || !finite3(in.angular_velocity) ||
+      !finite3(in.force))
+    return false;
+  const Eigen::Vector3d p(in.position[0], in.position[1], in.position[2]);
+  const Eigen::Vector3d lin(in.linear_velocity[0], in.linear_velocity[1], in.linear_velocity[2]);
+  const Eigen::Vector3d ang(in.angular_velocity[0], in.angular_velocity[1], in.angular_velocity[2]);
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  const bool rotational = in.kind == TaskKind::kFrameOrientation || in.kind == TaskKind::kFramePose ||
+                          in.kind == TaskKind::kBasePose;
+  if (rotational) {
+    const Eigen::Quaterniond q(in.orientation[3], in.orientation[0], in.orientation[1], in.orientation[2]);
+    const double norm = q.norm();
+    if (!std::isfinite(norm) || std::abs(norm - 1.0) > 1e-3) return false;
+    R = q.normalized().toRotationMatrix();
+  }
+  out.weight_scale = in.active ? 1.0 : 0.0;
+  switch (in.kind) {
+    case TaskKind::kFramePosition:
+    case TaskKind::kCom:
+      out.position = p;
+      out.velocity.head<3>() = lin;
+      break;
+    case TaskKind::kFrameOrientation:
+      out.rotation = R;
+      out.velocity.tail<3>() = ang;
+      break;
+    case TaskKind::kFramePose:
+    case TaskKind::kBasePose:
+      out.position = p;
+      out.rotation = R;
+      out.velocity.head<3>() = lin;
+      out.velocity.tail<3>() = ang;
+      break;
+    case TaskKind::kPosture: {
+      const auto na = static_cast<std::size_t>(ctrl_->na());
+      if (na > kMaxJoints || static_cast<std::size_t>(out.joints_q.size()) != na) return false;
+      for (std::size_t j = 0; j < na; ++j) {
+        if (!std::isfinite(in.joint_positions[j])) return false;
+        out.joints_q[static_cast<Eigen::Index>(j)] = in.joint_positions[j];
+      }
+      break;
+    }
+    case TaskKind::kContactForce:
+      out.force = Eigen::Vector3d(in.force[0], in.force[1], in.force[2]);
+      break;
+    case TaskKind::kNone:
+      return false;
+  }
+  return true;
+}
+
+void QpccController::offer_targets(const TargetsInput& in, std::int64_t now_ns) noexcept {
+  // Built in scratch_ from what the next update() would use, so a bad entry changes nothing.
+  for (std::size_t t = 0; t < targets_.size(); ++t) {
+    scratch_[t] = has_pending_ && pending_set_[t] ? pending_[t] : targets_[t];
+    scratch_set_[t] = 0;
+  }
+  bool ok = in.n <= kMaxTasks;
+  for (std::size_t i = 0; ok && i < in.n; ++i) {
+    const TaskTargetInput& e = in.tasks[i];
+    const std::size_t len = strnlen(e.name.data(), kNameLen);
+    std::size_t task = targets_.size();
+    for (std::size_t t = 0; t < ctrl_->tasks().size(); ++t) {
+      const std::string& name = ctrl_->tasks()[t].name;
+      if (name.size() == len && std::memcmp(name.data(), e.name.data(), len) == 0) task = t;
+    }
+    ok = task < targets_.size() && convert(e, task, scratch_[task]);
+    if (ok) scratch_set_[task] = 1;
+  }
+  if (!ok) {
+    ++targets_rejected_;
+    return;
+  }
+  for (std::size_t t = 0; t < targets_.size(); ++t) {
+    if (!scratch_set_[t]) continue;
+    pending_[t] = scratch_[t];
+    pending_set_[t] = 1;
+  }
+  has_pending_ = true;
+  last_target_ns_ = now_ns;
+  ++targets_accepted_;
+}
+
+void QpccController::fill_report() noexcept {
+  ControllerReport& r = report_;
+  const control::Diagnostics& d = cmd_.diagnostics;
+  r.valid = true;
+  r.status = static_cast<std::uint32_t>(d.status);
+  r.solver_status = static_cast<std::uint32_t>(d.solver_status);
+  r.inner_iterations = static_cast<std::uint32_t>(std::max(0, d.iterations));
+  r.outer_iterations = static_cast<std::uint32_t>(std::max(0, d.outer_iterations));
+  r.primal_residual = d.primal_residual;
+  r.dual_residual = d.dual_residual;
+  r.complementarity = d.complementarity;
+  r.solve_time_us = d.t_total_us;
+  const int nc = std::min<int>(cmd_.num_contacts, static_cast<int>(kMaxContacts));
+  r.n_contacts = static_cast<std::uint32_t>(std::max(0, nc));
+  const contact::ContactSet& cs = ctrl_->contacts();
+  for (std::size_t c = 0; c < kMaxContacts; ++c) {
+    const int i = static_cast<int>(c);
+    if (i < nc && i < cs.size()) {
+      r.contact_mode[c] = mode_of(cmd_.modes[c]);
+      // λ is in the contact frame (t1, t2, n); the trace carries it in world axes.
+      const Eigen::Vector3d w = cs[i].basis * cmd_.lambda_c.segment<3>(3 * i);
+      for (int k = 0; k < 3; ++k) r.contact_impulse[c][static_cast<std::size_t>(k)] = w[k];
+    } else {
+      r.contact_mode[c] = ContactMode::kNone;
+      r.contact_impulse[c] = {0, 0, 0};
+    }
+  }
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  const dynamics::Data& data = ctrl_->data();
+  for (std::size_t t = 0; t < r.n_tasks; ++t) {
+    auto& tv = r.task_target[t];
+    auto& mv = r.task_measured[t];
+    tv.fill(nan);
+    mv.fill(nan);
+    const control::TaskSpec& spec = ctrl_->tasks()[t];
+    const control::TaskTarget& x = targets_[t];
+    const dynamics::SE3* f = spec.frame >= 0 && static_cast<std::size_t>(spec.frame) < data.oMf.size()
+                                 ? &data.oMf[static_cast<std::size_t>(spec.frame)]
+                                 : nullptr;
+    switch (spec.type) {
+      case control::TaskType::kFramePosition:
+        put_pose(tv, 0, &x.position, nullptr);
+        if (f) put_pose(mv, 0, &f->p, nullptr);
+        break;
+      case control::TaskType::kFrameOrientation:
+        put_pose(tv, 0, nullptr, &x.rotation);
+        if (f) put_pose(mv, 0, nullptr, &f->R);
+        break;
+      case control::TaskType::kFramePose:
+        put_pose(tv, 0, &x.position, &x.rotation);
+        if (f) put_pose(mv, 0, &f->p, &f->R);
+        break;
+      case control::TaskType::kBasePose: {
+        put_pose(tv, 0, &x.position, nullptr);
+        put_pose(tv, 3, nullptr, &x.rotation);
+        for (std::size_t k = 0; k < 7; ++k) mv[k] = state_.q[static_cast<Eigen::Index>(k)];
+        break;
+      }
+      case control::TaskType::kCom:
+        put_pose(tv, 0, &x.position, nullptr);
+        put_pose(mv, 0, &data.com, nullptr);
+        break;
+      case control::TaskType::kContactForce:
+        for (std::size_t k = 0; k < 3; ++k) tv[k] = x.force[static_cast<Eigen::Index>(k)];
+        break;
+      case control::TaskType::kPosture:
+        break;  // na values do not fit TASK_VALUES; q is in the trace
+    }
+  }
+}
 
 void QpccController::pack(const RobotState& s) noexcept {
   const int oq = ctrl_->model().joint_q_offset(), ov = ctrl_->model().joint_v_offset();
@@ -103,8 +323,16 @@ void QpccController::activate(const RobotState&) noexcept {
   ctrl_->reset_warm_start();
 }
 
-bool QpccController::update(const RobotState& s, bool, std::span<JointCommand> out) noexcept {
-  // Targets come only from the controller YAML for now, so hold (freeze_targets) changes nothing.
+bool QpccController::update(const RobotState& s, bool freeze_targets, std::span<JointCommand> out) noexcept {
+  if (has_pending_) {
+    // Hold keeps the last accepted target: what arrives meanwhile is discarded, not queued.
+    if (!freeze_targets)
+      for (std::size_t t = 0; t < targets_.size(); ++t)
+        if (pending_set_[t]) targets_[t] = pending_[t];
+    has_pending_ = false;
+    std::fill(pending_set_.begin(), pending_set_.end(), std::uint8_t{0});
+  }
+  report_.valid = false;
   if (!s.base_valid) {
     ++failures_;
     return false;
@@ -117,6 +345,7 @@ bool QpccController::update(const RobotState& s, bool, std::span<JointCommand> o
     }
   }
   ctrl_->step(state_, targets_, cmd_);
+  fill_report();
   if (!cmd_.ok()) {
     ++failures_;
     return false;

@@ -1,5 +1,10 @@
 #include "dds_frontend.hpp"
 
+#include <linux/futex.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -12,9 +17,26 @@ namespace ciid::sim {
 namespace msg = ciid::transport::msg;
 namespace tr = ciid::transport;
 
+namespace {
+// Lockstep topics are reliable (QoS class diagnostics): in strict alternation a lost sample would
+// stall the pair. Same names as in real time, so tools still see them.
+constexpr tr::TopicSpec kLockstepState{"ciid/state", tr::QosClass::diagnostics};
+constexpr tr::TopicSpec kLockstepBase{"ciid/base_state", tr::QosClass::diagnostics};
+constexpr tr::TopicSpec kLockstepCommand{"ciid/command", tr::QosClass::diagnostics};
+constexpr std::int64_t kMaxSleepNs = 10'000'000;  // a stop request is seen within this
+
+void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t seen, std::int64_t ns) noexcept {
+  timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
+  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT_PRIVATE, seen, &ts, nullptr, 0);
+}
+void futex_wake(std::atomic<std::uint32_t>& word) noexcept {
+  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
+}
+}  // namespace
+
 struct DdsFrontend::Impl {
   Impl(const DdsFrontendOptions& o, std::uint32_t n_joints)
-      : participant(participant_options(o)), command(participant, command_options(n_joints)) {}
+      : participant(participant_options(o)), command(participant, command_options(o, n_joints, &arrivals)) {}
 
   static tr::ParticipantOptions participant_options(const DdsFrontendOptions& o) {
     tr::ParticipantOptions p;
@@ -24,12 +46,22 @@ struct DdsFrontend::Impl {
     p.name = "ciid-sim";
     return p;
   }
-  static tr::SubscriberOptions<msg::MotorCommand> command_options(std::uint32_t nj) {
+  static tr::SubscriberOptions<msg::MotorCommand> command_options(const DdsFrontendOptions& o,
+                                                                  std::uint32_t nj,
+                                                                  std::atomic<std::uint32_t>* arrivals) {
     tr::SubscriberOptions<msg::MotorCommand> s;
     s.limits.joints = nj;  // a command for another robot is rejected whole by the transport
+    if (o.lockstep) {
+      s.topic = kLockstepCommand;
+      s.on_sample = [arrivals](const msg::MotorCommand&) {
+        arrivals->fetch_add(1, std::memory_order_release);
+        futex_wake(*arrivals);
+      };
+    }
     return s;
   }
 
+  std::atomic<std::uint32_t> arrivals{0};  // futex word: bumped per accepted command (lockstep)
   tr::Participant participant;
   tr::Subscriber<msg::MotorCommand> command;
   std::unique_ptr<tr::Publisher<msg::RobotState>> state;
@@ -55,9 +87,14 @@ DdsFrontend::DdsFrontend(const dynamics::Model& model, const DdsFrontendOptions&
   d.voff = model.joint_v_offset();
   d.floating = model.floating_base;
   d.timeout_ns = static_cast<std::int64_t>(std::llround(o.command_timeout * 1e9));
-  d.state = std::make_unique<tr::Publisher<msg::RobotState>>(d.participant);
+  tr::PublisherOptions sp, bp;
+  if (o.lockstep) {
+    sp.topic = kLockstepState;
+    bp.topic = kLockstepBase;
+  }
+  d.state = std::make_unique<tr::Publisher<msg::RobotState>>(d.participant, sp);
   if (d.floating && o.base_state)
-    d.base = std::make_unique<tr::Publisher<msg::BaseStateStamped>>(d.participant);
+    d.base = std::make_unique<tr::Publisher<msg::BaseStateStamped>>(d.participant, bp);
   d.st.has_base(d.floating ? 1u : 0u);
   d.st.joints().n(static_cast<std::uint32_t>(joints_ ? nj : 0));
   // A fixed base is reported as the identity pose (the validator wants a unit quaternion).
@@ -68,7 +105,7 @@ DdsFrontend::DdsFrontend(const dynamics::Model& model, const DdsFrontendOptions&
 DdsFrontend::~DdsFrontend() = default;
 
 void DdsFrontend::publish(const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& tau,
-                          std::int64_t now_ns) noexcept {
+                          std::int64_t now_ns, std::uint64_t tick) noexcept {
   Impl& d = *impl_;
   msg::BaseState& b = d.st.base();
   if (d.floating) {
@@ -89,6 +126,7 @@ void DdsFrontend::publish(const Eigen::VectorXd& q, const Eigen::VectorXd& v, co
     }
   }
   d.st.header().stamp_ns(static_cast<std::uint64_t>(now_ns));
+  d.st.tick(tick);
   // With CAN driving the joints the daemon takes only the base from DDS (rt/ciid/base_state).
   if (joints_) {
     d.st.header().seq(++d.seq);
@@ -97,6 +135,7 @@ void DdsFrontend::publish(const Eigen::VectorXd& q, const Eigen::VectorXd& v, co
   if (d.base) {
     d.bs.base() = b;
     d.bs.header().stamp_ns(static_cast<std::uint64_t>(now_ns));
+    d.bs.tick(tick);
     d.bs.header().seq(++d.base_seq);
     d.base->publish(d.bs);
   }
@@ -119,5 +158,35 @@ bool DdsFrontend::command_torque(const Eigen::VectorXd& q, const Eigen::VectorXd
   }
   return true;  // the simulator saturates at the effort limits
 }
+
+bool DdsFrontend::wait_command(std::uint64_t tick, std::int64_t deadline_ns,
+                               const std::atomic<bool>& stop) noexcept {
+  Impl& d = *impl_;
+  for (;;) {
+    // The word is read before looking, so a command landing in between wakes the wait at once.
+    const std::uint32_t seen = d.arrivals.load(std::memory_order_acquire);
+    d.command.update();
+    // A command for an earlier tick is one sent again while the daemon waited: already applied.
+    if (d.command.has_sample() && d.command.latest().tick() == tick) return true;
+    const auto now = static_cast<std::int64_t>(tr::monotonic_ns());
+    if (now >= deadline_ns || stop.load(std::memory_order_relaxed)) return false;
+    futex_wait(d.arrivals, seen, std::min(deadline_ns - now, kMaxSleepNs));
+  }
+}
+
+void DdsFrontend::lockstep_torque(const Eigen::VectorXd& q, const Eigen::VectorXd& v,
+                                  Eigen::VectorXd& tau) noexcept {
+  Impl& d = *impl_;
+  tau.setZero();
+  if (!joints_ || !d.command.has_sample()) return;
+  const msg::MotorCommand& c = d.command.latest();
+  for (int k = 0; k < d.nj; ++k) {
+    const auto s = static_cast<std::size_t>(k);
+    tau(k) = c.kp()[s] * (c.q_des()[s] - q(d.qoff + k)) + c.kd()[s] * (c.v_des()[s] - v(d.voff + k)) +
+             c.tau_ff()[s];
+  }
+}
+
+std::uint32_t DdsFrontend::command_writers_matched() const noexcept { return impl_->command.matched(); }
 
 }  // namespace ciid::sim

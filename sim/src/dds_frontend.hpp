@@ -5,7 +5,10 @@
 //   in:  rt/[ns/]ciid/command (MotorCommand)         τ = kp (q_des − q) + kd (v_des − v) + τ_ff
 // A command older than `command_timeout` gives zero torque, as a real driver's CAN timeout does.
 // Construction is configure time (throws ConfigError); everything else is real-time safe.
+// Lockstep (options.lockstep): the three topics are RELIABLE, every state carries its tick (steps
+// of 1 ms done), and wait_command() blocks until the daemon's command for a tick has arrived.
 #include <Eigen/Core>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -21,6 +24,7 @@ struct DdsFrontendOptions {
   bool joints = true;            // publish joint state and take motor commands (false: CAN does that)
   bool base_state = true;        // publish rt/ciid/base_state (floating base only)
   double command_timeout = 0.1;  // s
+  bool lockstep = false;
 };
 
 class DdsFrontend {
@@ -30,7 +34,14 @@ class DdsFrontend {
 
   // Publishes the state (q, v of the model; tau = applied joint torques). RT-safe.
   void publish(const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& tau,
-               std::int64_t now_ns) noexcept;
+               std::int64_t now_ns, std::uint64_t tick = 0) noexcept;
+  // Lockstep: waits (futex, bounded) until the latest command is the one for `tick`; false when
+  // CLOCK_MONOTONIC passes deadline_ns or stop is set first.
+  bool wait_command(std::uint64_t tick, std::int64_t deadline_ns, const std::atomic<bool>& stop) noexcept;
+  // Lockstep: joint torques of the latest command at (q, v), no timeout. RT-safe.
+  void lockstep_torque(const Eigen::VectorXd& q, const Eigen::VectorXd& v, Eigen::VectorXd& tau) noexcept;
+  // Whether a daemon (command writer) is matched.
+  std::uint32_t command_writers_matched() const noexcept;
   // Joint torques from the latest command at state (q, v) into tau (n_joints). Returns false (tau
   // zero) when there is no command or it is older than the timeout. RT-safe.
   bool command_torque(const Eigen::VectorXd& q, const Eigen::VectorXd& v, std::int64_t now_ns,

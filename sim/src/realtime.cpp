@@ -109,11 +109,72 @@ Interfaces parse_interfaces(const Scene& scene) {
 
 }  // namespace
 
+namespace {
+// While waiting for a command the state of the current tick is sent again this often: a sample
+// written before the daemon's reader matched is gone (volatile), and the daemon skips repeats.
+constexpr std::int64_t kResendNs = 100'000'000;
+
+RealtimeReport run_lockstep(const RealtimeOptions& opt, const Scene& scene, Simulator& sim, DdsFrontend& dds,
+                            const std::atomic<bool>& stop) {
+  const dynamics::Model& model = *scene.model;
+  const int nj = model.nv - model.joint_v_offset();
+  Eigen::VectorXd tau = Eigen::VectorXd::Zero(nj);
+  // One daemon tick is 1 ms of physics: round(1 ms / Δt) steps under the same command.
+  const std::int64_t steps_per_tick = std::max<std::int64_t>(1, std::llround(1e-3 / scene.settings.dt));
+  const double tick_s = static_cast<double>(steps_per_tick) * scene.settings.dt;
+  const std::uint64_t max_ticks =
+      opt.duration ? static_cast<std::uint64_t>(std::llround(*opt.duration / tick_s)) : UINT64_MAX;
+  const auto give_up_ns = static_cast<std::int64_t>(opt.lockstep_timeout * 1e9);
+  RealtimeReport r;
+  const std::int64_t t0 = now_ns();
+  if (opt.on_loop_enter) opt.on_loop_enter();
+  std::uint64_t tick = 0;
+  dds.publish(sim.q(), sim.v(), sim.applied_torque(), t0, tick);
+  std::int64_t waiting_since = now_ns();
+  while (!stop.load(std::memory_order_relaxed) && tick < max_ticks) {
+    if (!dds.wait_command(tick, now_ns() + kResendNs, stop)) {
+      if (stop.load(std::memory_order_relaxed)) break;
+      const std::int64_t now = now_ns();
+      if (give_up_ns > 0 && now - waiting_since > give_up_ns) {
+        r.lockstep_gave_up = true;
+        break;
+      }
+      dds.publish(sim.q(), sim.v(), sim.applied_torque(), now, tick);
+      ++r.state_resends;
+      continue;
+    }
+    for (std::int64_t s = 0; s < steps_per_tick; ++s) {
+      dds.lockstep_torque(sim.q(), sim.v(), tau);
+      sim.set_torque(tau);
+      if (sim.step() == StepStatus::kFailed) ++r.steps_failed;
+      ++r.steps;
+    }
+    ++r.commands_applied;
+    ++tick;
+    waiting_since = now_ns();
+    dds.publish(sim.q(), sim.v(), sim.applied_torque(), waiting_since, tick);
+  }
+  if (opt.on_loop_exit) opt.on_loop_exit();
+  r.ticks = tick;
+  r.wall_time_s = static_cast<double>(now_ns() - t0) * 1e-9;
+  r.states_published = dds.states_published();
+  return r;
+}
+}  // namespace
+
 RealtimeReport run_realtime(const RealtimeOptions& opt, const std::atomic<bool>& stop) {
   // ---- configure time ----
   const Scene scene = load_scene(opt.config, opt.overrides);
   std::unique_ptr<Simulator> sim = make_simulator(scene);
-  const Interfaces in = parse_interfaces(scene);
+  Interfaces in = parse_interfaces(scene);
+  if (opt.lockstep) {
+    if (!in.can_config.empty())
+      throw ConfigError(opt.config, "interfaces.can",
+                        "lockstep over CAN is not implemented (use DDS joints)");
+    if (!in.dds || !in.dds_options.joints)
+      throw ConfigError(opt.config, "interfaces.dds", "lockstep needs the DDS joint interface enabled");
+    in.dds_options.lockstep = true;
+  }
   const dynamics::Model& model = *scene.model;
   std::unique_ptr<DdsFrontend> dds;
   if (in.dds) {
@@ -130,6 +191,7 @@ RealtimeReport run_realtime(const RealtimeOptions& opt, const std::atomic<bool>&
   }
   if (opt.duration && (!(*opt.duration >= 0.0) || !std::isfinite(*opt.duration)))
     throw ConfigError(opt.config, "duration", "must be >= 0");
+  if (opt.lockstep) return run_lockstep(opt, scene, *sim, *dds, stop);
 
   const int nj = model.nv - model.joint_v_offset();
   Eigen::VectorXd tau = Eigen::VectorXd::Zero(nj);

@@ -5,7 +5,12 @@
 // an overrun. The interfaces emulated are set by the scene's `interfaces:` section (docs/scenes.md):
 // DDS robot state + motor commands (dds_frontend), and/or MIT-mode motor drivers on CAN buses
 // (can_frontend), the base state over DDS.
-// Lockstep mode (one step per daemon tick) is not implemented here.
+//
+// Lockstep (RealtimeOptions::lockstep, `ciid-sim --lockstep`): no wall clock. The simulator
+// publishes the state of tick 0, then for each tick k waits for the daemon's command of tick k
+// (MotorCommand.tick), applies it for one 1 ms tick of physics and publishes the state of tick
+// k + 1. Deterministic: the same scene and the same commands give the same states bit for bit.
+// DDS joints only (lockstep over CAN is not implemented).
 #include <atomic>
 #include <cstdint>
 #include <optional>
@@ -17,7 +22,10 @@ namespace ciid::sim {
 struct RealtimeOptions {
   std::string config;                  // scene YAML
   std::vector<std::string> overrides;  // --set key=value
-  std::optional<double> duration;      // wall-clock run length; unset: until SIGINT/SIGTERM
+  std::optional<double> duration;      // run length: wall clock; lockstep: simulated. Unset: until a signal
+  bool lockstep = false;
+  // Lockstep: give up (return) after this long without a command for the current tick; 0: never.
+  double lockstep_timeout = 0.0;
   // Called on the loop's thread right before the first and right after the last real-time step
   // (tests count allocations between them). Not called from inside the loop.
   void (*on_loop_enter)() = nullptr;
@@ -31,6 +39,9 @@ struct RealtimeReport {
   std::uint64_t commands_applied = 0;  // steps that applied a fresh (non-timed-out) command
   std::uint64_t command_timeouts = 0;  // steps at zero torque because the command was too old
   std::uint64_t steps_failed = 0;
+  std::uint64_t ticks = 0;          // lockstep: daemon ticks answered
+  std::uint64_t state_resends = 0;  // lockstep: states sent again while waiting for a command
+  bool lockstep_gave_up = false;    // lockstep: lockstep_timeout passed without a command
   double wall_time_s = 0.0;
 };
 

@@ -1,7 +1,13 @@
 #include "ciid/daemon/dds_io.hpp"
 
+#include <linux/futex.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
+#include <thread>
 
 #include "ciid/transport/endpoints.hpp"
 #include "ciid/transport/participant.hpp"
@@ -9,6 +15,7 @@
 namespace ciid::daemon {
 
 namespace msg = ciid::transport::msg;
+namespace tr = ciid::transport;
 using ciid::transport::Participant;
 using ciid::transport::Publisher;
 using ciid::transport::Subscriber;
@@ -20,6 +27,10 @@ DdsIoOptions dds_io_options(const DaemonConfig& c) {
   o.ns = c.dds.ns;
   o.joints = c.motors.size();
   for (const auto& m : c.motors) o.limits.push_back(m.command);
+  o.joint_io = c.io != IoMode::kCan;
+  o.lockstep = c.lockstep.enabled;
+  o.base_deadline_ns = c.safety.thresholds.state_deadline_ns;
+  o.period_ns = c.loop.period_ns;
   return o;
 }
 
@@ -56,17 +67,65 @@ Request request_of(std::uint32_t mode) noexcept {
   }
 }
 double us(std::int64_t ns) { return static_cast<double>(ns) * 1e-3; }
+
+// Lockstep state and command are reliable: in strict alternation one lost sample would stall the
+// pair until the bounded wait expires. KEEP_LAST 10 never overwrites (one sample is in flight).
+constexpr tr::TopicSpec kLockstepState{"ciid/state", tr::QosClass::diagnostics};
+constexpr tr::TopicSpec kLockstepBase{"ciid/base_state", tr::QosClass::diagnostics};
+constexpr tr::TopicSpec kLockstepCommand{"ciid/command", tr::QosClass::diagnostics};
+// While waiting, the last command is sent again this often: a sample written before the
+// simulator's reader matched is gone (volatile), and the simulator ignores a command it has.
+constexpr std::int64_t kResendNs = 100'000'000;
+// Longest single futex sleep, so a stop request is seen promptly.
+constexpr std::int64_t kMaxSleepNs = 10'000'000;
+
+void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t seen, std::int64_t ns) noexcept {
+  timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
+  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT_PRIVATE, seen, &ts, nullptr, 0);
+}
+void futex_wake(std::atomic<std::uint32_t>& word) noexcept {
+  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
+}
+static_assert(sizeof(std::atomic<std::uint32_t>) == sizeof(std::uint32_t));
+
+template <class T>
+tr::SubscriberOptions<T> sync_options(const DdsIoOptions& o, std::atomic<std::uint32_t>* arrivals,
+                                      const tr::TopicSpec& lockstep_spec) {
+  tr::SubscriberOptions<T> s;
+  s.limits.joints = static_cast<std::uint32_t>(o.joints);
+  if (o.lockstep) {
+    s.topic = lockstep_spec;
+    // Listener thread, after the sample is in the loop-side buffer: wake the waiting loop.
+    s.on_sample = [arrivals](const T&) {
+      arrivals->fetch_add(1, std::memory_order_release);
+      futex_wake(*arrivals);
+    };
+  }
+  return s;
+}
 }  // namespace
 
 struct DdsIo::Impl {
   explicit Impl(const DdsIoOptions& o)
-      : participant(make_participant(o)),
-        state(participant, state_options(o)),
+      : opt(o),
+        participant(make_participant(o)),
         mode(participant),
-        command(participant),
+        targets(participant),
         trace(participant),
         diagnostics(participant),
-        start_ns(static_cast<std::int64_t>(ciid::transport::monotonic_ns())) {}
+        start_ns(static_cast<std::int64_t>(ciid::transport::monotonic_ns())),
+        period_ns(o.period_ns) {
+    if (o.joint_io) {
+      state = std::make_unique<Subscriber<msg::RobotState>>(
+          participant, sync_options<msg::RobotState>(o, &arrivals, kLockstepState));
+      tr::PublisherOptions po;
+      if (o.lockstep) po.topic = kLockstepCommand;
+      command = std::make_unique<Publisher<msg::MotorCommand>>(participant, po);
+    } else {
+      base = std::make_unique<Subscriber<msg::BaseStateStamped>>(
+          participant, sync_options<msg::BaseStateStamped>(o, &arrivals, kLockstepBase));
+    }
+  }
 
   static ciid::transport::ParticipantOptions make_participant(const DdsIoOptions& o) {
     ciid::transport::ParticipantOptions p;
@@ -76,24 +135,35 @@ struct DdsIo::Impl {
     p.name = "ciidd";
     return p;
   }
-  static ciid::transport::SubscriberOptions<msg::RobotState> state_options(const DdsIoOptions& o) {
-    ciid::transport::SubscriberOptions<msg::RobotState> s;
-    s.limits.joints = static_cast<std::uint32_t>(o.joints);
-    return s;
-  }
 
+  // The tick the sync topic's latest sample is for.
+  std::uint64_t latest_tick() const noexcept {
+    return state ? state->latest().tick() : base->latest().tick();
+  }
+  bool update_sync() noexcept { return state ? state->update() : base->update(); }
+
+  DdsIoOptions opt;
   Participant participant;
-  Subscriber<msg::RobotState> state;
+  std::atomic<std::uint32_t> arrivals{0};  // futex word: bumped per accepted sync sample
+  std::unique_ptr<Subscriber<msg::RobotState>> state;
+  std::unique_ptr<Subscriber<msg::BaseStateStamped>> base;
   Subscriber<msg::ModeRequest> mode;
-  Publisher<msg::MotorCommand> command;
+  Subscriber<msg::TaskTargets> targets;
+  std::unique_ptr<Publisher<msg::MotorCommand>> command;
   Publisher<msg::Trace> trace;
   Publisher<msg::Diagnostics> diagnostics;
   std::int64_t start_ns;
-  // Loop-thread buffers, preallocated.
+  std::int64_t period_ns;
+  // Loop-thread state, preallocated.
   msg::MotorCommand cmd{};
   msg::Trace tr{};
   msg::ModeRequest req{};
+  msg::TaskTargets tgt{};
   std::uint64_t cmd_seq = 0, trace_seq = 0;
+  std::uint64_t tick = 0;       // the tick being run (read() counts them)
+  bool reads = false;           // read() ran at least once
+  bool lockstep_fresh = false;  // wait_for_tick() found this tick's state
+  bool command_sent = false;
   // Supervisor-thread buffer.
   msg::Diagnostics diag{};
   std::uint64_t diag_seq = 0;
@@ -102,23 +172,101 @@ struct DdsIo::Impl {
 DdsIo::DdsIo(const DdsIoOptions& options) : impl_(std::make_unique<Impl>(options)) {}
 DdsIo::~DdsIo() = default;
 
-void DdsIo::read(std::int64_t, RobotState& s) noexcept {
+bool DdsIo::wait_for_tick(std::uint64_t tick, std::int64_t deadline_ns,
+                          const std::atomic<bool>& stop) noexcept {
   Impl& d = *impl_;
-  const bool fresh = d.state.update();
+  std::int64_t next_resend = static_cast<std::int64_t>(tr::monotonic_ns()) + kResendNs;
+  for (;;) {
+    // Read the word before looking: a sample landing after the look changes it, so the futex
+    // wait below returns at once instead of missing the wake-up.
+    const std::uint32_t seen = d.arrivals.load(std::memory_order_acquire);
+    // Older ticks (a state sent again while we were already past it) are skipped.
+    if (d.update_sync() && d.latest_tick() == tick) {
+      d.lockstep_fresh = true;
+      return true;
+    }
+    const auto now = static_cast<std::int64_t>(tr::monotonic_ns());
+    if (now >= deadline_ns || stop.load(std::memory_order_relaxed)) return false;
+    if (now >= next_resend) {
+      if (d.command && d.command_sent) d.command->publish(d.cmd);
+      next_resend = now + kResendNs;
+    }
+    futex_wait(d.arrivals, seen, std::min({deadline_ns, next_resend, now + kMaxSleepNs}) - now);
+  }
+}
+
+bool DdsIo::wait_for_peers(std::uint32_t trace_readers, std::chrono::milliseconds timeout) const {
+  const Impl& d = *impl_;
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  auto left = [&] {
+    return std::max(std::chrono::milliseconds(1), std::chrono::duration_cast<std::chrono::milliseconds>(
+                                                      end - std::chrono::steady_clock::now()));
+  };
+  if (d.state && !d.state->wait_for_matched(1, left())) return false;
+  if (d.base && !d.base->wait_for_matched(1, left())) return false;
+  if (d.command && !d.command->wait_for_matched(1, left())) return false;
+  if (trace_readers > 0 && !d.trace.wait_for_matched(trace_readers, left())) return false;
+  return true;
+}
+
+namespace {
+void copy_base(const msg::BaseState& b, RobotState& s) noexcept {
+  for (std::size_t k = 0; k < 3; ++k) {
+    s.base_q[k] = b.position()[k];
+    s.base_v[k] = b.linear_velocity()[k];
+    s.base_v[3 + k] = b.angular_velocity()[k];
+  }
+  for (std::size_t k = 0; k < 4; ++k) s.base_q[3 + k] = b.orientation()[k];
+}
+}  // namespace
+
+void DdsIo::read(std::int64_t now_ns, RobotState& s) noexcept {
+  Impl& d = *impl_;
+  if (d.reads) ++d.tick;
+  d.reads = true;
+  if (!d.state) {
+    read_base(now_ns, s);
+    return;
+  }
+  // Lockstep: wait_for_tick() already took this tick's sample (or found none in time).
+  const bool fresh = d.opt.lockstep ? std::exchange(d.lockstep_fresh, false) : d.state->update();
   const std::size_t n = s.q.size();
   if (fresh) {
-    const msg::RobotState& m = d.state.latest();
+    const msg::RobotState& m = d.state->latest();
     const auto& j = m.joints();
     for (std::size_t i = 0; i < n; ++i) {
       s.q[i] = j.position()[i];
       s.dq[i] = j.velocity()[i];
       s.tau[i] = j.effort()[i];
     }
-    s.stamp_ns = static_cast<std::int64_t>(m.header().stamp_ns());
+    // Lockstep: the state is exactly this tick's, on the lockstep clock.
+    s.stamp_ns = d.opt.lockstep ? now_ns : static_cast<std::int64_t>(m.header().stamp_ns());
+    s.base_valid = m.has_base() == 1;
+    if (s.base_valid) copy_base(m.base(), s);
   }
   std::fill(s.replied.begin(), s.replied.end(), static_cast<std::uint8_t>(fresh ? 1 : 0));
   s.bus_off = false;
   s.bus_error_passive = false;
+}
+
+void DdsIo::read_base(std::int64_t now_ns, RobotState& s) noexcept {
+  Impl& d = *impl_;
+  if (!d.base) return;
+  if (d.opt.lockstep) {
+    if (std::exchange(d.lockstep_fresh, false)) {
+      copy_base(d.base->latest().base(), s);
+      s.base_valid = true;
+    } else {
+      s.base_valid = false;  // no base for this tick: the controller must not run on an old one
+    }
+    return;
+  }
+  if (d.base->update()) copy_base(d.base->latest().base(), s);
+  // An estimator that stopped publishing gives no base: the controller then fails (→ damp).
+  const auto age =
+      static_cast<std::int64_t>(tr::monotonic_ns()) - static_cast<std::int64_t>(d.base->last_accept_ns());
+  s.base_valid = d.base->has_sample() && age <= d.opt.base_deadline_ns;
+  (void)now_ns;
 }
 
 Request DdsIo::poll_request() noexcept {
@@ -133,11 +281,41 @@ Request DdsIo::poll_request() noexcept {
   return request_of(d.req.mode());
 }
 
+bool DdsIo::poll_targets(TargetsInput& out) noexcept {
+  Impl& d = *impl_;
+  if (!d.targets.read_latest(d.tgt)) return false;
+  const msg::TaskTargets& m = d.tgt;
+  out.n = std::min<std::uint32_t>(m.n(), static_cast<std::uint32_t>(kMaxTasks));
+  for (std::size_t i = 0; i < out.n; ++i) {
+    const msg::TaskTarget& t = m.tasks()[i];
+    TaskTargetInput& e = out.tasks[i];
+    for (std::size_t k = 0; k < kNameLen; ++k) e.name[k] = static_cast<char>(t.name()[k]);
+    e.name[kNameLen - 1] = 0;
+    e.kind = static_cast<TaskKind>(t.kind());
+    e.active = t.active() != 0;
+    e.gains_override = t.gains_override() != 0;
+    for (std::size_t k = 0; k < 3; ++k) {
+      e.position[k] = t.position()[k];
+      e.linear_velocity[k] = t.linear_velocity()[k];
+      e.angular_velocity[k] = t.angular_velocity()[k];
+      e.force[k] = t.force()[k];
+    }
+    for (std::size_t k = 0; k < 4; ++k) e.orientation[k] = t.orientation()[k];
+    for (std::size_t k = 0; k < kMaxJoints; ++k) e.joint_positions[k] = t.joint_positions()[k];
+    e.kp = t.kp();
+    e.kd = t.kd();
+    e.weight = t.weight();
+  }
+  return true;
+}
+
 void DdsIo::write(std::span<const JointCommand> c, bool enable, Mode mode) noexcept {
   Impl& d = *impl_;
+  if (!d.command) return;
   msg::MotorCommand& m = d.cmd;
   m.header().stamp_ns(ciid::transport::monotonic_ns());
   m.header().seq(++d.cmd_seq);
+  m.tick(d.tick);
   m.n(static_cast<std::uint32_t>(c.size()));
   m.mode(mode_code(mode));
   for (std::size_t i = 0; i < c.size(); ++i) {
@@ -149,7 +327,8 @@ void DdsIo::write(std::span<const JointCommand> c, bool enable, Mode mode) noexc
     m.kp()[i] = z.kp;
     m.kd()[i] = z.kd;
   }
-  d.command.publish(m);
+  d.command->publish(m);
+  d.command_sent = true;
 }
 
 void DdsIo::trace(const TraceInput& t) noexcept {
@@ -157,7 +336,11 @@ void DdsIo::trace(const TraceInput& t) noexcept {
   msg::Trace& m = d.tr;
   m.header().stamp_ns(static_cast<std::uint64_t>(t.now_ns));
   m.header().seq(++d.trace_seq);
-  m.time(static_cast<double>(t.now_ns - d.start_ns) * 1e-9);
+  m.tick(t.tick);
+  m.lockstep(t.lockstep ? 1u : 0u);
+  // Lockstep: time on the lockstep clock, so it is the same every run.
+  const std::int64_t origin = t.lockstep ? kLockstepEpochNs : d.start_ns;
+  m.time(static_cast<double>(t.now_ns - origin) * 1e-9);
   const std::size_t n = t.command.size();
   m.n_joints(static_cast<std::uint32_t>(n));
   for (std::size_t i = 0; i < n; ++i) {
@@ -165,9 +348,51 @@ void DdsIo::trace(const TraceInput& t) noexcept {
     m.v()[i] = t.state->dq[i];
     m.tau()[i] = t.enabled ? t.command[i].tau : 0.0;
   }
+  const RobotState& s = *t.state;
+  for (std::size_t k = 0; k < 3; ++k) {
+    m.base().position()[k] = s.base_q[k];
+    m.base().linear_velocity()[k] = s.base_v[k];
+    m.base().angular_velocity()[k] = s.base_v[3 + k];
+  }
+  for (std::size_t k = 0; k < 4; ++k) m.base().orientation()[k] = s.base_q[3 + k];
   m.mode(mode_code(t.mode));
   m.tick_duration_us(us(t.tick_duration_ns));
   m.wakeup_latency_us(us(t.wake_latency_ns));
+  const ControllerReport* r = t.report;
+  if (r != nullptr && r->valid) {
+    m.solver_status(r->solver_status);
+    m.inner_iterations(r->inner_iterations);
+    m.outer_iterations(r->outer_iterations);
+    m.primal_residual(r->primal_residual);
+    m.dual_residual(r->dual_residual);
+    m.complementarity(r->complementarity);
+    m.solve_time_us(r->solve_time_us);
+    m.n_contacts(r->n_contacts);
+    for (std::size_t c = 0; c < kMaxContacts; ++c) {
+      m.contact_mode()[c] = static_cast<std::uint8_t>(r->contact_mode[c]);
+      for (std::size_t k = 0; k < 3; ++k) m.contact_impulse()[c][k] = r->contact_impulse[c][k];
+    }
+    m.n_tasks(r->n_tasks);
+    for (std::size_t k = 0; k < kMaxTasks; ++k) {
+      m.task_kind()[k] = static_cast<std::uint8_t>(r->task_kind[k]);
+      for (std::size_t v = 0; v < kTaskValues; ++v) {
+        m.task_target()[k][v] = r->task_target[k][v];
+        m.task_measured()[k][v] = r->task_measured[k][v];
+      }
+    }
+  } else {
+    // No solve this tick (not active, or a controller without a report): nothing to claim.
+    m.solver_status(0);
+    m.inner_iterations(0);
+    m.outer_iterations(0);
+    const double nan = std::nan("");
+    m.primal_residual(nan);
+    m.dual_residual(nan);
+    m.complementarity(nan);
+    m.solve_time_us(nan);
+    m.n_contacts(0);
+    m.n_tasks(0);
+  }
   d.trace.publish(m);
 }
 
@@ -178,9 +403,15 @@ void DdsIo::publish_diagnostics(const DiagnosticsInput& in) noexcept {
   m.header().seq(++d.diag_seq);
   m.ticks(in.ticks);
   m.overruns(in.overruns);
-  const auto sc = d.state.counters();
-  m.samples_rejected(sc.rejected);
+  const auto sc = d.state ? d.state->counters() : d.base->counters();
+  const auto tc = d.targets.counters();
+  m.samples_rejected(sc.rejected + tc.rejected);
   m.samples_lost(sc.lost);
+  m.controller_failures(in.core.controller_failures);
+  m.targets_accepted(in.core.targets_accepted);
+  m.targets_rejected(in.core.targets_rejected + tc.rejected);
+  m.lockstep_timeouts(in.lockstep_timeouts);
+  m.lockstep(in.lockstep ? 1u : 0u);
   m.rate_hz(in.rate_hz);
   m.wakeup_latency_p50_us(us(in.wake.p50_ns));
   m.wakeup_latency_p99_us(us(in.wake.p99_ns));
@@ -188,12 +419,40 @@ void DdsIo::publish_diagnostics(const DiagnosticsInput& in) noexcept {
   m.tick_duration_p50_us(us(in.tick.p50_ns));
   m.tick_duration_p99_us(us(in.tick.p99_ns));
   m.tick_duration_max_us(us(in.tick.max_ns));
+  const SolverSummary& s = in.core.solver;
+  const double nan = std::nan("");
+  const bool solved = s.valid && in.core.solve_time.count > 0;
+  m.solve_time_p50_us(solved ? us(in.core.solve_time.p50_ns) : nan);
+  m.solve_time_p99_us(solved ? us(in.core.solve_time.p99_ns) : nan);
+  m.solve_time_max_us(solved ? us(in.core.solve_time.max_ns) : nan);
+  m.primal_residual(s.valid ? s.primal_residual : nan);
+  m.dual_residual(s.valid ? s.dual_residual : nan);
+  m.complementarity(s.valid ? s.complementarity : nan);
+  m.solver_status(s.solver_status);
+  m.inner_iterations(s.inner_iterations);
+  m.outer_iterations(s.outer_iterations);
+  m.n_contacts(s.n_contacts);
+  // Contact force over the last tick: the predicted impulse divided by the tick period.
+  const double inv_dt = d.period_ns > 0 ? 1e9 / static_cast<double>(d.period_ns) : 0.0;
+  for (std::size_t c = 0; c < kMaxContacts; ++c) {
+    m.contact_mode()[c] = s.contact_mode[c];
+    for (std::size_t k = 0; k < 3; ++k) m.contact_force()[c][k] = s.contact_impulse[c][k] * inv_dt;
+  }
   m.mode(mode_code(in.mode));
   d.diagnostics.publish(m);
 }
 
-std::uint32_t DdsIo::state_writers_matched() const noexcept { return impl_->state.matched(); }
-std::uint32_t DdsIo::command_readers_matched() const noexcept { return impl_->command.matched(); }
-std::uint64_t DdsIo::samples_rejected() const noexcept { return impl_->state.counters().rejected; }
+std::uint32_t DdsIo::state_writers_matched() const noexcept {
+  return impl_->state ? impl_->state->matched() : impl_->base->matched();
+}
+std::uint32_t DdsIo::command_readers_matched() const noexcept {
+  return impl_->command ? impl_->command->matched() : 0;
+}
+std::uint64_t DdsIo::samples_rejected() const noexcept {
+  return impl_->state ? impl_->state->counters().rejected : impl_->base->counters().rejected;
+}
+std::uint64_t DdsIo::targets_rejected_by_transport() const noexcept {
+  return impl_->targets.counters().rejected;
+}
 
 }  // namespace ciid::daemon

@@ -63,6 +63,16 @@ struct SafetyConfig {
   double hold_timeout_s = 0.0;
 };
 
+// Lockstep with a simulator (docs/daemon.md "Lockstep"): the loop waits for the state of tick k
+// instead of a wall-clock deadline. io.mode dds (joints and base) or can (base over DDS).
+struct LockstepConfig {
+  bool enabled = false;
+  std::int64_t timeout_ns = 1'000'000'000;  // bounded wait for the state of one tick
+  double start_timeout_s = 30.0;            // wait for the simulator (and trace readers) at start
+  std::uint32_t trace_readers = 0;          // tick 0 waits until this many trace readers matched
+  std::int64_t activate_at_tick = -1;       // >= 0: activate locally at this tick (deterministic)
+};
+
 struct SystemdConfig {
   bool notify = true;            // sd_notify READY/STATUS/STOPPING when NOTIFY_SOCKET is set
   double status_period_s = 1.0;  // how often STATUS= and diagnostics are refreshed
@@ -80,6 +90,7 @@ struct DaemonConfig {
   SafetyConfig safety{};
   YAML::Node controller;  // handed unchanged to the controller's own parser
   SystemdConfig systemd{};
+  LockstepConfig lockstep{};
   double shutdown_timeout_s = 5.0;  // SIGTERM: longest wait for damping to finish before exiting
 };
 

@@ -14,6 +14,7 @@
 #include "ciid/daemon/fault_monitor.hpp"
 #include "ciid/daemon/loop_runner.hpp"
 #include "ciid/daemon/state_machine.hpp"
+#include "ciid/daemon/tick_data.hpp"
 
 namespace ciid::daemon {
 
@@ -45,8 +46,10 @@ struct TraceInput {
   const RobotState* state = nullptr;
   std::span<const JointCommand> command;
   bool enabled = false;
-  std::int64_t wake_latency_ns = 0;   // of this tick
-  std::int64_t tick_duration_ns = 0;  // of the previous tick (this one is not over yet)
+  std::int64_t wake_latency_ns = 0;          // of this tick
+  std::int64_t tick_duration_ns = 0;         // of the previous tick (this one is not over yet)
+  bool lockstep = false;                     // now_ns is the lockstep clock
+  const ControllerReport* report = nullptr;  // this tick's controller outcome (nullptr: none)
 };
 
 class RobotIo {
@@ -61,6 +64,8 @@ class RobotIo {
   virtual Request poll_request() noexcept { return Request::kNone; }
   // Real-time safe: publish this tick's trace (no-op where there is nowhere to publish it).
   virtual void trace(const TraceInput&) noexcept {}
+  // Real-time safe: the freshest task targets received since the last call (true), else false.
+  virtual bool poll_targets(TargetsInput&) noexcept { return false; }
 };
 
 class Controller {
@@ -76,6 +81,14 @@ class Controller {
   virtual std::int64_t last_target_ns() const noexcept { return -1; }
   // Target values, checked for NaN/inf every tick.
   virtual std::span<const double> target_values() const noexcept { return {}; }
+  // Real-time safe: targets received at now_ns. The controller validates them against its tasks
+  // (dropping and counting a malformed sample whole) and applies them at its next update() that
+  // is not frozen (hold ignores new targets). Default: this controller takes no targets.
+  virtual void offer_targets(const TargetsInput&, std::int64_t /*now_ns*/) noexcept {}
+  // What the last update() did (solver, contacts, tasks), for the trace; nullptr: nothing to say.
+  virtual const ControllerReport* report() const noexcept { return nullptr; }
+  virtual std::uint64_t targets_accepted() const noexcept { return 0; }
+  virtual std::uint64_t targets_rejected() const noexcept { return 0; }
 };
 
 // Mode requests from other threads (DDS listener, signal thread) to the loop. Lock-free; e-stop
@@ -107,6 +120,19 @@ struct CoreSettings {
   std::vector<JointLimit> joints;      // one per motor
   FaultThresholds thresholds{};
   StateMachineSettings state_machine{};
+  // >= 0: the tick activates by itself at this tick (and retries while configured), as if an
+  // activate request had arrived: lockstep runs are then the same every time (lockstep.activate_at_tick).
+  std::int64_t activate_at_tick = -1;
+};
+
+// The last controller outcome, for the diagnostics topic (fields may come from neighbouring ticks).
+struct SolverSummary {
+  bool valid = false;
+  std::uint32_t status = 0, solver_status = 0, inner_iterations = 0, outer_iterations = 0;
+  double primal_residual = 0, dual_residual = 0, complementarity = 0;
+  std::uint32_t n_contacts = 0;
+  std::array<std::uint8_t, kMaxContacts> contact_mode{};
+  std::array<std::array<double, 3>, kMaxContacts> contact_impulse{};  // N·s, world
 };
 
 // Counters and state readable from any thread while the loop runs (each field atomic on its own).
@@ -121,9 +147,12 @@ struct CoreDiagnostics {
   std::uint64_t ticks = 0;
   std::uint64_t rejected_requests = 0;
   std::uint64_t controller_failures = 0;
+  std::uint64_t targets_accepted = 0, targets_rejected = 0;
   FilterCounters filter{};
   std::array<std::uint64_t, kFaultKindCount> occurrences{};
   std::int64_t state_age_ns = 0;
+  SolverSummary solver{};
+  HistogramSummary solve_time{};  // the controller's step, over every tick it ran
 };
 
 class DaemonCore final : public TickHandler {
@@ -147,10 +176,12 @@ class DaemonCore final : public TickHandler {
 
  private:
   void publish(const StateMachineOutput& out) noexcept;
+  void publish_report(const ControllerReport& r) noexcept;
 
   RobotIo& io_;
   Controller& controller_;
   std::int64_t wake_latency_ns_ = 0;
+  bool lockstep_ = false;
   std::int64_t last_tick_duration_ns_ = 0;
   std::size_t n_;
   RobotState state_;
@@ -163,6 +194,9 @@ class DaemonCore final : public TickHandler {
   bool controller_ran_ = false;
   bool controller_ok_ = true;
   std::int64_t activated_ns_ = 0;
+  std::int64_t activate_at_tick_ = -1;
+  bool auto_activated_ = false;
+  TargetsInput targets_in_{};
   std::uint64_t ticks_ = 0;
   std::uint64_t controller_failures_ = 0;
 
@@ -170,10 +204,17 @@ class DaemonCore final : public TickHandler {
   std::atomic<std::uint8_t> mode_{0}, source_{0};
   std::atomic<std::uint32_t> faults_{0}, cause_{0};
   std::atomic<bool> enabled_{false}, all_valid_{false}, shutdown_done_{false};
-  std::atomic<std::uint64_t> ticks_pub_{0}, rejected_{0}, ctrl_fail_pub_{0};
+  std::atomic<std::uint64_t> ticks_pub_{0}, rejected_{0}, ctrl_fail_pub_{0}, tgt_ok_{0}, tgt_bad_{0};
   std::atomic<std::uint64_t> clamped_{0}, nonfinite_{0}, held_{0}, fallback_{0};
   std::array<std::atomic<std::uint64_t>, kFaultKindCount> occurrences_{};
   std::atomic<std::int64_t> state_age_{0};
+  // Last controller report, one atomic per field.
+  std::atomic<bool> rep_valid_{false};
+  std::atomic<std::uint32_t> rep_status_{0}, rep_solver_{0}, rep_inner_{0}, rep_outer_{0}, rep_nc_{0};
+  std::atomic<double> rep_primal_{0}, rep_dual_{0}, rep_compl_{0};
+  std::array<std::atomic<std::uint8_t>, kMaxContacts> rep_mode_{};
+  std::array<std::array<std::atomic<double>, 3>, kMaxContacts> rep_impulse_{};
+  LatencyHistogram solve_hist_;
 };
 
 }  // namespace ciid::daemon

@@ -1,13 +1,24 @@
 #pragma once
-// io.mode dds: the robot (a simulator without CAN, or a robot bridge) over Fast DDS.
-//   in:  rt/[ns/]ciid/state (RobotState, 1 kHz)  → joint state; a new sample counts as every
-//        motor answering this tick, so "motor silent" means "no state sample for N ticks"
-//   in:  rt/[ns/]ciid/mode (ModeRequest)         → mode requests (only those stamped after start)
-//   out: rt/[ns/]ciid/command (MotorCommand)     → the filtered command; all zero when disabled
-//   out: rt/[ns/]ciid/trace (Trace)              → one sample per tick
-//   out: rt/[ns/]ciid/diagnostics (Diagnostics)  → from the supervisor thread
-// Joints are in the configuration's motor order (the model's joint order). Samples are
-// validated by the transport on its listener thread; the loop side only copies the latest.
+// The daemon's DDS face. io.mode dds (joints = true): the robot (a simulator without CAN, or a
+// robot bridge) entirely over Fast DDS. io.mode can (joints = false): CanIo drives the motors and
+// this carries everything else (base state, targets, mode requests, trace, diagnostics); the two
+// are joined by CanDdsIo.
+//   in:  rt/[ns/]ciid/state (RobotState, 1 kHz)        joints + base (joints = true); a new sample
+//        counts as every motor answering this tick, so "motor silent" means "no state for N ticks"
+//   in:  rt/[ns/]ciid/base_state (BaseStateStamped)    base only (joints = false)
+//   in:  rt/[ns/]ciid/mode (ModeRequest)               mode requests (only those stamped after start)
+//   in:  rt/[ns/]ciid/targets (TaskTargets)            task targets for the controller (freshest wins)
+//   out: rt/[ns/]ciid/command (MotorCommand)           the filtered command (joints = true)
+//   out: rt/[ns/]ciid/trace (Trace)                    one sample per tick
+//   out: rt/[ns/]ciid/diagnostics (Diagnostics)        from the supervisor thread
+// Joints are in the configuration's motor order (the model's joint order). Samples are validated
+// by the transport on its listener thread; the loop side only copies the latest.
+//
+// Lockstep (options.lockstep, docs/daemon.md "Lockstep"): state/base state and command are
+// RELIABLE (QoS class diagnostics: a lost sample would stall the pair), the command carries its
+// tick, and wait_for_tick() blocks the loop (futex, bounded) until the state of that tick came.
+#include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -23,19 +34,25 @@ struct DdsIoOptions {
   std::string ns;            // topic namespace
   std::size_t joints = 0;
   std::vector<CommandLimits> limits;  // joint limits, also the bounds incoming samples must respect
+  bool joint_io = true;               // false (can mode): no state/command topics, base_state instead
+  bool lockstep = false;
+  std::int64_t base_deadline_ns = 5'000'000;  // can mode: an older base sample is not valid
+  std::int64_t period_ns = 1'000'000;         // loop period (impulse → force in diagnostics)
 };
 
 DdsIoOptions dds_io_options(const DaemonConfig& c);
 
 // Snapshot for the diagnostics topic, assembled by the non-real-time supervisor.
 struct DiagnosticsInput {
-  std::uint64_t ticks = 0, overruns = 0;
+  std::uint64_t ticks = 0, overruns = 0, lockstep_timeouts = 0;
+  bool lockstep = false;
   double rate_hz = 0;
   HistogramSummary wake, tick;
   Mode mode = Mode::kConfigured;
+  CoreDiagnostics core{};
 };
 
-class DdsIo final : public RobotIo {
+class DdsIo final : public RobotIo, public LockstepSync {
  public:
   // Configure time: creates the participant and endpoints. Throws ciid::ConfigError.
   explicit DdsIo(const DdsIoOptions& options);
@@ -45,20 +62,54 @@ class DdsIo final : public RobotIo {
   void write(std::span<const JointCommand> commands, bool enable, Mode mode) noexcept override;
   Request poll_request() noexcept override;
   void trace(const TraceInput& t) noexcept override;
+  bool poll_targets(TargetsInput& out) noexcept override;
+  bool wait_for_tick(std::uint64_t tick, std::int64_t deadline_ns,
+                     const std::atomic<bool>& stop) noexcept override;
+
+  // can mode: only the base part of read() (CanIo reads the joints). RT-safe.
+  void read_base(std::int64_t now_ns, RobotState& state) noexcept;
 
   // Supervisor thread only (one publisher thread per topic).
   void publish_diagnostics(const DiagnosticsInput& d) noexcept;
+
+  // Configure time (before the loop starts): waits until the simulator's endpoints (state or
+  // base-state writer; command reader with joint I/O) and `trace_readers` trace readers are
+  // matched. False on timeout.
+  bool wait_for_peers(std::uint32_t trace_readers, std::chrono::milliseconds timeout) const;
 
   // Tests and tools (not real-time).
   std::uint64_t requests_ignored_stale() const noexcept { return stale_requests_; }
   std::uint32_t state_writers_matched() const noexcept;
   std::uint32_t command_readers_matched() const noexcept;
   std::uint64_t samples_rejected() const noexcept;
+  std::uint64_t targets_rejected_by_transport() const noexcept;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
   std::uint64_t stale_requests_ = 0;
+};
+
+// io.mode can: the motors from CanIo, the rest (base, targets, mode, trace) from DdsIo.
+class CanDdsIo final : public RobotIo {
+ public:
+  CanDdsIo(std::unique_ptr<RobotIo> can, std::unique_ptr<DdsIo> dds)
+      : can_(std::move(can)), dds_(std::move(dds)) {}
+  void read(std::int64_t now_ns, RobotState& s) noexcept override {
+    can_->read(now_ns, s);
+    dds_->read_base(now_ns, s);
+  }
+  void write(std::span<const JointCommand> c, bool enable, Mode mode) noexcept override {
+    can_->write(c, enable, mode);
+  }
+  Request poll_request() noexcept override { return dds_->poll_request(); }
+  void trace(const TraceInput& t) noexcept override { dds_->trace(t); }
+  bool poll_targets(TargetsInput& out) noexcept override { return dds_->poll_targets(out); }
+  DdsIo& dds() noexcept { return *dds_; }
+
+ private:
+  std::unique_ptr<RobotIo> can_;
+  std::unique_ptr<DdsIo> dds_;
 };
 
 }  // namespace ciid::daemon

@@ -4,6 +4,12 @@
 // slot, and on an overrun counts the slots it missed and skips to the next future slot instead of
 // running the missed ones back to back.
 //
+// Lockstep (a LockstepSync given): no wall-clock deadlines; before tick k the loop waits (bounded)
+// for the robot's state of tick k, so a simulator advances exactly one step per tick. The tick's
+// time is then the lockstep clock kLockstepEpochNs + k·period, never the wall clock, so the same
+// run twice gives the same ticks. A wait that expires is counted (overrun and lockstep timeout)
+// and the tick runs on the state it has.
+//
 // Set-up (thread creation, SCHED_FIFO, CPU affinity, mlockall, stack prefault) happens in start()
 // and may fail or warn; after that the loop itself never allocates, locks, logs or blocks except
 // in its own clock_nanosleep.
@@ -23,8 +29,12 @@ struct LoopSettings {
   int cpu = -1;                        // pin the loop thread to this CPU; -1 = no pinning
   bool require_realtime = false;       // true: start() fails when priority/affinity/mlock is refused
   bool lock_memory = false;            // mlockall(MCL_CURRENT | MCL_FUTURE) before the loop starts
-  std::size_t stack_prefault_bytes = 256 * 1024;  // touched once so the tick never page-faults on stack
+  std::size_t stack_prefault_bytes = 256 * 1024;     // touched once so the tick never page-faults on stack
+  std::int64_t lockstep_timeout_ns = 1'000'000'000;  // lockstep: longest wait for one tick's state
 };
+
+// Time of lockstep tick k: kLockstepEpochNs + k·period (positive, never 0, the same every run).
+inline constexpr std::int64_t kLockstepEpochNs = 1'000'000'000;
 
 // What the loop hands to each tick.
 struct TickInfo {
@@ -33,6 +43,21 @@ struct TickInfo {
   std::int64_t deadline_ns = 0;     // CLOCK_MONOTONIC time of that slot
   std::int64_t wake_ns = 0;         // when the thread actually woke
   std::uint64_t missed_before = 0;  // slots skipped just before this tick (0 normally)
+  bool lockstep = false;            // deadline_ns is the lockstep clock; use it as the tick's time
+  bool lockstep_state = true;       // lockstep: the state of this tick arrived within the bound
+  std::int64_t waited_ns = 0;       // lockstep: how long the loop waited for that state
+};
+
+// Lockstep: what the loop waits on instead of the clock (implemented by the DDS I/O).
+class LockstepSync {
+ public:
+  virtual ~LockstepSync() = default;
+  // Loop thread, before tick `tick`: returns true once the robot's state for that tick has
+  // arrived, false when CLOCK_MONOTONIC passes deadline_ns or *stop becomes true first. This is
+  // the loop's blocking point in lockstep (as clock_nanosleep is in real time): no allocation,
+  // no lock, no log; it sleeps in the kernel (futex) with a timeout.
+  virtual bool wait_for_tick(std::uint64_t tick, std::int64_t deadline_ns,
+                             const std::atomic<bool>& stop) noexcept = 0;
 };
 
 // Implemented by the daemon; called on the loop thread. Must be real-time safe.
@@ -55,9 +80,11 @@ NextSlot next_slot(std::int64_t t0_ns, std::int64_t period_ns, std::uint64_t cur
 // Readable from any thread while the loop runs; no locks.
 struct LoopStats {
   std::uint64_t ticks = 0;
-  std::uint64_t overruns = 0;      // ticks after which at least one slot was missed
-  std::uint64_t missed_slots = 0;  // total slots skipped
-  HistogramSummary wake_latency;   // wake time − deadline
+  std::uint64_t overruns = 0;           // ticks after which at least one slot was missed
+  std::uint64_t missed_slots = 0;       // total slots skipped
+  std::uint64_t lockstep_timeouts = 0;  // lockstep: ticks whose state did not arrive in time
+  bool lockstep = false;
+  HistogramSummary wake_latency;   // wake time − deadline (lockstep: time waited for the state)
   HistogramSummary tick_duration;  // handler run time
 };
 
@@ -73,7 +100,8 @@ std::int64_t monotonic_now_ns() noexcept;
 
 class LoopRunner {
  public:
-  LoopRunner(LoopSettings settings, TickHandler& handler);
+  // sync: lockstep (see above); nullptr: real time on absolute deadlines.
+  LoopRunner(LoopSettings settings, TickHandler& handler, LockstepSync* sync = nullptr);
   ~LoopRunner();
   LoopRunner(const LoopRunner&) = delete;
   LoopRunner& operator=(const LoopRunner&) = delete;
@@ -99,9 +127,11 @@ class LoopRunner {
  private:
   void thread_main();
   void run_loop() noexcept;
+  void run_lockstep() noexcept;
 
   LoopSettings settings_;
   TickHandler& handler_;
+  LockstepSync* sync_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> running_{false};
@@ -112,6 +142,7 @@ class LoopRunner {
   std::atomic<std::uint64_t> ticks_{0};
   std::atomic<std::uint64_t> overruns_{0};
   std::atomic<std::uint64_t> missed_{0};
+  std::atomic<std::uint64_t> lockstep_timeouts_{0};
   LatencyHistogram wake_hist_;
   LatencyHistogram tick_hist_;
 };

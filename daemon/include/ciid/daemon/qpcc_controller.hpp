@@ -5,7 +5,10 @@
 // environment). Every motor's joint must be an actuated joint of that model. Each tick the joint
 // state (motor order) and the base state are packed into the model's q, v; step() runs; its
 // torques go out as τ_ff with kp/kd (default 0, per motor or one value) around the measured q.
-// Targets start as the controller YAML's own and are frozen in hold.
+// Targets start as the controller YAML's own; TaskTargets received over DDS (offer_targets) update
+// the tasks they name from the next update() on (freshest sample wins; a sample naming an unknown
+// task, a kind that is not the task's, gains_override, or non-finite values is dropped whole and
+// counted). Hold freezes them: targets that arrive in hold are discarded.
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
@@ -28,6 +31,13 @@ class QpccController final : public Controller {
   void activate(const RobotState& state) noexcept override;
   bool update(const RobotState& state, bool freeze_targets, std::span<JointCommand> out) noexcept override;
   std::span<const double> target_values() const noexcept override { return target_values_; }
+  void offer_targets(const TargetsInput& in, std::int64_t now_ns) noexcept override;
+  const ControllerReport* report() const noexcept override { return &report_; }
+  std::uint64_t targets_accepted() const noexcept override { return targets_accepted_; }
+  std::uint64_t targets_rejected() const noexcept override { return targets_rejected_; }
+  // Time of the last accepted target sample (0: none yet). Not the fault monitor's input: the
+  // CLI sends targets once (latched), so a target stream timeout does not apply to this controller.
+  std::int64_t last_accepted_target_ns() const noexcept { return last_target_ns_; }
 
   // Loop thread / tests: the last tick's controller output (torques, contacts, solver diagnostics).
   const control::Command& last_command() const noexcept { return cmd_; }
@@ -38,6 +48,8 @@ class QpccController final : public Controller {
 
  private:
   void pack(const RobotState& s) noexcept;
+  bool convert(const TaskTargetInput& in, std::size_t task, control::TaskTarget& out) const noexcept;
+  void fill_report() noexcept;
   // Held by pointer: built in place (no move of its internal workspaces).
   std::unique_ptr<control::Controller> ctrl_;
   std::vector<int> motor_to_joint_;  // motor i → actuated joint index in the model
@@ -47,6 +59,13 @@ class QpccController final : public Controller {
   control::Command cmd_;
   std::vector<double> target_values_;  // flattened base/position targets for the finite check
   std::uint64_t failures_ = 0;
+  control::Controller::Targets pending_;                 // accepted, applied at the next unfrozen update()
+  control::Controller::Targets scratch_;                 // a sample being checked
+  std::vector<std::uint8_t> pending_set_, scratch_set_;  // per task: named by the sample
+  bool has_pending_ = false;
+  std::int64_t last_target_ns_ = 0;
+  std::uint64_t targets_accepted_ = 0, targets_rejected_ = 0;
+  ControllerReport report_{};
 };
 
 // Builds the controller named by cfg.controller.type (joint_hold or qpcc). Configure time.
