@@ -150,6 +150,9 @@ RealtimeReport run_lockstep(const RealtimeOptions& opt, const Scene& scene, Simu
       ++r.steps;
     }
     ++r.commands_applied;
+    // The scene's fault schedule on sim time, as in real time (a frozen state stream makes the
+    // daemon's bounded wait expire: each such tick costs lockstep.timeout_ms of wall time).
+    dds.set_stream_faults(stream_faults(scene.faults, sim.time()));
     ++tick;
     waiting_since = now_ns();
     dds.publish(sim.q(), sim.v(), sim.applied_torque(), waiting_since, tick);
