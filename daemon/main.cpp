@@ -132,11 +132,19 @@ int run(const DaemonConfig& cfg) {
                       ? " and " + std::to_string(cfg.lockstep.trace_readers) + " trace reader(s)"
                       : "")
               << "\n";
-    if (!dds_raw->wait_for_peers(cfg.lockstep.trace_readers, std::chrono::milliseconds(static_cast<long>(
-                                                                 cfg.lockstep.start_timeout_s * 1000)))) {
-      std::cerr << "ciidd: lockstep: no simulator (or trace reader) matched within "
-                << cfg.lockstep.start_timeout_s << " s (lockstep.start_timeout_s)\n";
-      return 1;
+    // In slices, so a signal meanwhile stops the daemon at once (nothing to damp yet).
+    const auto give_up = std::chrono::steady_clock::now() +
+                         std::chrono::milliseconds(static_cast<long>(cfg.lockstep.start_timeout_s * 1000));
+    while (!dds_raw->wait_for_peers(cfg.lockstep.trace_readers, std::chrono::milliseconds(100))) {
+      if (const int sig = signals.wait(std::chrono::milliseconds(1)); sig != 0) {
+        std::cerr << "ciidd: signal " << sig << " before the first tick: exiting\n";
+        return 0;
+      }
+      if (std::chrono::steady_clock::now() > give_up) {
+        std::cerr << "ciidd: lockstep: no simulator (or trace reader) matched within "
+                  << cfg.lockstep.start_timeout_s << " s (lockstep.start_timeout_s)\n";
+        return 1;
+      }
     }
   }
 #endif

@@ -205,3 +205,31 @@ TEST(DaemonConfig, ShippedConfigsAreValid) {
     EXPECT_EQ(c.motors.size(), 12u);
   }
 }
+
+TEST(DaemonConfig, LockstepSectionAndTheShippedLockstepConfig) {
+  const DaemonConfig d = load_config(ciid::test::config_path("daemon/go2_qpcc.yaml"));
+  EXPECT_FALSE(d.lockstep.enabled);
+  EXPECT_EQ(d.lockstep.activate_at_tick, -1);
+  const DaemonConfig c = load_config(ciid::test::config_path("daemon/go2_qpcc_lockstep.yaml"));
+  EXPECT_TRUE(c.lockstep.enabled);
+  EXPECT_EQ(c.lockstep.activate_at_tick, 0);
+  EXPECT_EQ(c.lockstep.trace_readers, 1u);
+  EXPECT_EQ(c.lockstep.timeout_ns, 1'000'000'000);
+  EXPECT_EQ(c.loop.priority, 0);
+  const auto path = ciid::test::config_path("daemon/go2_qpcc.yaml");
+  const DaemonConfig o = load_config(path, {"lockstep.enabled=true", "lockstep.timeout_ms=250"});
+  EXPECT_EQ(o.lockstep.timeout_ns, 250'000'000);
+  auto error_of = [&](const std::vector<std::string>& sets) -> std::string {
+    try {
+      load_config(path, sets);
+    } catch (const ciid::ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(error_of({"lockstep.timeout_ms=0"}).find("lockstep.timeout_ms"), std::string::npos);
+  EXPECT_NE(error_of({"lockstep.activate_at_tick=-2"}).find("lockstep.activate_at_tick"), std::string::npos);
+  EXPECT_NE(error_of({"lockstep.wait=1"}).find("lockstep.wait: unknown key"), std::string::npos);
+  const std::string lb = error_of({"io.mode=loopback", "lockstep.enabled=true"});
+  EXPECT_NE(lb.find("lockstep needs a simulator"), std::string::npos) << lb;
+}

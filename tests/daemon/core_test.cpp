@@ -350,3 +350,38 @@ TEST(DaemonCore, SixtyThousandTicksWithFaultsWithoutAllocating) {
   EXPECT_GT(r.ctrl.activations, 50);
   EXPECT_GT(d.occurrences[static_cast<std::size_t>(FaultKind::kMotorSilent)], 50u);
 }
+
+TEST(DaemonCore, ActivateAtTickActivatesOnceWithoutARequest) {
+  CoreSettings s = settings();
+  s.activate_at_tick = 3;
+  Rig r(std::move(s));
+  for (int k = 0; k < 3; ++k) {
+    r.tick();
+    EXPECT_EQ(r.core.mode(), Mode::kConfigured) << "tick " << k;
+  }
+  r.tick();  // tick 3
+  EXPECT_EQ(r.core.mode(), Mode::kActive);
+  EXPECT_TRUE(r.io.enabled);
+  // Once only: after an e-stop and a reset it stays configured until someone asks.
+  r.tick(Request::kEStop);
+  EXPECT_EQ(r.core.mode(), Mode::kFault);
+  for (int k = 0; k < 30; ++k) r.tick();  // past damping (20 ticks): motors off
+  r.tick(Request::kReset);
+  EXPECT_EQ(r.core.mode(), Mode::kConfigured);
+  for (int k = 0; k < 20; ++k) r.tick();
+  EXPECT_EQ(r.core.mode(), Mode::kConfigured);
+}
+
+TEST(DaemonCore, ActivateAtTickRetriesWhileMotorsAreNotValid) {
+  CoreSettings s = settings();
+  s.activate_at_tick = 0;
+  Rig r(std::move(s));
+  r.io.reply.assign(kN, 0);  // nothing answered yet: activation is refused
+  r.io.fresh = false;
+  for (int k = 0; k < 5; ++k) r.tick();
+  EXPECT_EQ(r.core.mode(), Mode::kConfigured);
+  r.io.reply.assign(kN, 1);
+  r.io.fresh = true;
+  r.tick();
+  EXPECT_EQ(r.core.mode(), Mode::kActive);
+}

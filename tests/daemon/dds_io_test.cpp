@@ -147,3 +147,312 @@ TEST(DdsIo, ActivatesOverDdsCommandsTheRobotAndFaultsWhenStateStops) {
   loop.join();
   EXPECT_EQ(loop.stats().ticks, core.diagnostics().ticks);
 }
+
+namespace {
+tr::Participant fake_participant(const std::string& ns) {
+  tr::ParticipantOptions po;
+  po.ns = ns;
+  po.name = "fake-peer";
+  return tr::Participant(po);
+}
+DdsIoOptions options(const std::string& ns, bool lockstep, bool joint_io = true) {
+  DdsIoOptions o;
+  o.ns = ns;
+  o.joints = kN;
+  o.limits.assign(kN, limits());
+  o.lockstep = lockstep;
+  o.joint_io = joint_io;
+  o.base_deadline_ns = 50'000'000;
+  return o;
+}
+msg::RobotState robot_state(std::uint64_t tick, double x) {
+  msg::RobotState s{};
+  s.header().stamp_ns(tr::monotonic_ns());
+  s.header().seq(tick + 1);
+  s.tick(tick);
+  s.joints().n(kN);
+  for (std::size_t i = 0; i < kN; ++i) s.joints().position()[i] = x;
+  s.has_base(1);
+  s.base().position()[2] = 0.3 + x;
+  s.base().orientation()[3] = 1.0;
+  s.base().linear_velocity()[0] = 0.5;
+  s.base().angular_velocity()[2] = -0.25;
+  return s;
+}
+// The endpoints of a lockstep simulator (reliable; see DdsIo).
+constexpr tr::TopicSpec kLockState{"ciid/state", tr::QosClass::diagnostics};
+constexpr tr::TopicSpec kLockCommand{"ciid/command", tr::QosClass::diagnostics};
+}  // namespace
+
+TEST(DdsIo, LockstepWaitsForTheStateOfEachTickAndStampsCommandsWithTheirTick) {
+  const std::string ns = "ciid_lockstep_test_" + std::to_string(getpid());
+  tr::Participant sim = fake_participant(ns);
+  tr::PublisherOptions sp;
+  sp.topic = kLockState;
+  tr::Publisher<msg::RobotState> state_pub(sim, sp);
+  tr::SubscriberOptions<msg::MotorCommand> co;
+  co.topic = kLockCommand;
+  co.queue = true;
+  tr::Subscriber<msg::MotorCommand> cmd_sub(sim, co);
+  DdsIo io(options(ns, true));
+  ASSERT_TRUE(io.wait_for_peers(0, std::chrono::milliseconds(10'000)));
+  std::atomic<bool> stop{false};
+  RobotState s;
+  s.resize(kN);
+  std::vector<JointCommand> cmd(kN, JointCommand{0.0, 0.0, 0.0, 0.0, 1.5});
+
+  ASSERT_TRUE(state_pub.write(robot_state(0, 0.1)));
+  const auto t0 = static_cast<std::int64_t>(tr::monotonic_ns());
+  ASSERT_TRUE(io.wait_for_tick(0, t0 + 5'000'000'000, stop));
+  io.read(kLockstepEpochNs, s);
+  EXPECT_EQ(s.q[0], 0.1);
+  EXPECT_EQ(s.replied[0], 1);
+  EXPECT_EQ(s.stamp_ns, kLockstepEpochNs) << "lockstep state is stamped with the lockstep clock";
+  io.write(cmd, true, Mode::kActive);
+  ASSERT_TRUE(cmd_sub.wait_for_accepted(1, 5s));
+  msg::MotorCommand c{};
+  ASSERT_TRUE(cmd_sub.pop(c));
+  EXPECT_EQ(c.tick(), 0u);
+  EXPECT_EQ(c.tau_ff()[0], 1.5);
+
+  // Tick 1: a repeat of tick 0 and a state for another tick do not count; the wait expires.
+  ASSERT_TRUE(state_pub.write(robot_state(0, 0.1)));
+  ASSERT_TRUE(state_pub.write(robot_state(7, 0.7)));
+  auto now = static_cast<std::int64_t>(tr::monotonic_ns());
+  EXPECT_FALSE(io.wait_for_tick(1, now + 250'000'000, stop));
+  EXPECT_GE(static_cast<std::int64_t>(tr::monotonic_ns()) - now, 250'000'000);
+  // The daemon sent its last command again while it waited (every 100 ms: a simulator that missed it).
+  EXPECT_TRUE(cmd_sub.wait_for_accepted(2, 5s));
+  // The state of tick 1 arrives while the loop waits: it wakes at once.
+  std::thread late([&] {
+    std::this_thread::sleep_for(20ms);
+    state_pub.write(robot_state(1, 0.2));
+  });
+  now = static_cast<std::int64_t>(tr::monotonic_ns());
+  EXPECT_TRUE(io.wait_for_tick(1, now + 5'000'000'000, stop));
+  late.join();
+  EXPECT_LT(static_cast<std::int64_t>(tr::monotonic_ns()) - now, 2'000'000'000);
+  io.read(kLockstepEpochNs + 1'000'000, s);
+  EXPECT_EQ(s.q[0], 0.2);
+  // Base state from RobotState.base, in the model's conventions.
+  EXPECT_TRUE(s.base_valid);
+  EXPECT_DOUBLE_EQ(s.base_q[2], 0.5);
+  EXPECT_EQ(s.base_q[6], 1.0);
+  EXPECT_EQ(s.base_v[0], 0.5);
+  EXPECT_EQ(s.base_v[5], -0.25);
+  io.write(cmd, false, Mode::kActive);
+  ASSERT_TRUE(eventually([&] { return cmd_sub.pop(c) && c.tick() == 1; }));
+  EXPECT_EQ(c.tau_ff()[0], 0.0) << "disabled: all zero";
+  // A stop request ends a wait early.
+  stop = true;
+  now = static_cast<std::int64_t>(tr::monotonic_ns());
+  EXPECT_FALSE(io.wait_for_tick(2, now + 5'000'000'000, stop));
+  EXPECT_LT(static_cast<std::int64_t>(tr::monotonic_ns()) - now, 1'000'000'000);
+}
+
+TEST(DdsIo, TargetsArriveConvertedAndInvalidOnesAreCounted) {
+  const std::string ns = "ciid_targets_test_" + std::to_string(getpid());
+  tr::Participant cli = fake_participant(ns);
+  tr::Publisher<msg::TaskTargets> pub(cli);
+  DdsIo io(options(ns, false));
+  ASSERT_TRUE(pub.wait_for_matched(1, 10s));
+  TargetsInput in;
+  EXPECT_FALSE(io.poll_targets(in));
+  msg::TaskTargets t{};
+  t.header().stamp_ns(tr::monotonic_ns());
+  t.header().seq(1);
+  t.n(2);
+  tr::set_name(t.tasks()[0].name(), "base");
+  t.tasks()[0].kind(msg::TASK_BASE_POSE);
+  t.tasks()[0].active(1);
+  t.tasks()[0].position()[2] = 0.28;
+  t.tasks()[0].orientation()[3] = 1.0;
+  t.tasks()[0].linear_velocity()[1] = 0.1;
+  tr::set_name(t.tasks()[1].name(), "posture");
+  t.tasks()[1].kind(msg::TASK_POSTURE);
+  t.tasks()[1].active(0);
+  t.tasks()[1].orientation()[3] = 1.0;
+  t.tasks()[1].joint_positions()[11] = -1.5;
+  ASSERT_TRUE(pub.write(t));
+  ASSERT_TRUE(eventually([&] { return io.poll_targets(in); }));
+  ASSERT_EQ(in.n, 2u);
+  EXPECT_STREQ(in.tasks[0].name.data(), "base");
+  EXPECT_EQ(in.tasks[0].kind, TaskKind::kBasePose);
+  EXPECT_TRUE(in.tasks[0].active);
+  EXPECT_EQ(in.tasks[0].position[2], 0.28);
+  EXPECT_EQ(in.tasks[0].orientation[3], 1.0);
+  EXPECT_EQ(in.tasks[0].linear_velocity[1], 0.1);
+  EXPECT_STREQ(in.tasks[1].name.data(), "posture");
+  EXPECT_FALSE(in.tasks[1].active);
+  EXPECT_EQ(in.tasks[1].joint_positions[11], -1.5);
+  EXPECT_FALSE(io.poll_targets(in)) << "one sample is handed over once";
+  // A NaN target is rejected by the transport before it reaches the loop, and counted.
+  t.header().seq(2);
+  t.tasks()[0].position()[0] = std::numeric_limits<double>::quiet_NaN();
+  ASSERT_TRUE(pub.write(t));
+  ASSERT_TRUE(eventually([&] { return io.targets_rejected_by_transport() == 1; }));
+  EXPECT_FALSE(io.poll_targets(in));
+}
+
+TEST(DdsIo, CanModeTakesTheBaseFromTheBaseStateTopicAndDropsAStaleOne) {
+  const std::string ns = "ciid_base_test_" + std::to_string(getpid());
+  tr::Participant est = fake_participant(ns);
+  tr::Publisher<msg::BaseStateStamped> pub(est);
+  // The motors side: every motor answers with q = 0.4 (what CanIo would read).
+  struct Motors final : RobotIo {
+    void read(std::int64_t now, RobotState& s) noexcept override {
+      for (std::size_t i = 0; i < s.q.size(); ++i) {
+        s.q[i] = 0.4;
+        s.replied[i] = 1;
+      }
+      s.stamp_ns = now;
+    }
+    void write(std::span<const JointCommand>, bool, Mode) noexcept override {}
+  };
+  CanDdsIo io(std::make_unique<Motors>(), std::make_unique<DdsIo>(options(ns, false, false)));
+  ASSERT_TRUE(io.dds().wait_for_peers(0, std::chrono::milliseconds(10'000)));
+  RobotState s;
+  s.resize(kN);
+  io.read(1, s);
+  EXPECT_FALSE(s.base_valid) << "no estimator sample yet";
+  EXPECT_EQ(s.q[0], 0.4);
+  msg::BaseStateStamped b{};
+  b.header().stamp_ns(tr::monotonic_ns());
+  b.header().seq(1);
+  b.base().position()[2] = 0.31;
+  b.base().orientation()[3] = 1.0;
+  b.base().angular_velocity()[0] = 0.2;
+  ASSERT_TRUE(pub.write(b));
+  ASSERT_TRUE(eventually([&] {
+    io.read(2, s);
+    return s.base_valid;
+  }));
+  EXPECT_EQ(s.base_q[2], 0.31);
+  EXPECT_EQ(s.base_v[3], 0.2);
+  EXPECT_EQ(s.q[0], 0.4);
+  // The estimator stops: past the deadline (50 ms here) the base is no longer valid.
+  std::this_thread::sleep_for(80ms);
+  io.read(3, s);
+  EXPECT_FALSE(s.base_valid);
+}
+
+TEST(DdsIo, TraceCarriesTheControllerReport) {
+  const std::string ns = "ciid_trace_test_" + std::to_string(getpid());
+  tr::Participant rec = fake_participant(ns);
+  tr::SubscriberOptions<msg::Trace> so;
+  so.queue = true;
+  tr::Subscriber<msg::Trace> sub(rec, so);
+  // A lockstep simulator's endpoints, so wait_for_peers() can wait for the trace reader too.
+  tr::PublisherOptions sp;
+  sp.topic = kLockState;
+  tr::Publisher<msg::RobotState> state_pub(rec, sp);
+  tr::SubscriberOptions<msg::MotorCommand> co;
+  co.topic = kLockCommand;
+  tr::Subscriber<msg::MotorCommand> cmd_sub(rec, co);
+  DdsIo io(options(ns, true));
+  ASSERT_TRUE(io.wait_for_peers(1, std::chrono::milliseconds(10'000)));
+  RobotState s;
+  s.resize(kN);
+  s.base_q = {0.1, 0.2, 0.3, 0, 0, 0, 1};
+  std::vector<JointCommand> cmd(kN, JointCommand{0, 0, 0, 0, 2.0});
+  ControllerReport r;
+  r.valid = true;
+  r.solver_status = 1;
+  r.inner_iterations = 42;
+  r.outer_iterations = 3;
+  r.primal_residual = 1e-9;
+  r.solve_time_us = 123.0;
+  r.n_contacts = 2;
+  r.contact_mode[1] = ContactMode::kSlide;
+  r.contact_impulse[1] = {0.01, 0.0, 0.04};
+  r.n_tasks = 1;
+  r.task_kind[0] = TaskKind::kBasePose;
+  r.task_target[0] = {0, 0, 0.3, 0, 0, 0, 1};
+  TraceInput t;
+  t.now_ns = kLockstepEpochNs + 5'000'000;
+  t.tick = 5;
+  t.mode = Mode::kActive;
+  t.state = &s;
+  t.command = cmd;
+  t.enabled = true;
+  t.lockstep = true;
+  t.report = &r;
+  io.trace(t);
+  ASSERT_TRUE(sub.wait_for_accepted(1, 5s));
+  msg::Trace m{};
+  ASSERT_TRUE(sub.pop(m));
+  EXPECT_EQ(m.tick(), 5u);
+  EXPECT_EQ(m.lockstep(), 1u);
+  EXPECT_DOUBLE_EQ(m.time(), 0.005) << "lockstep clock";
+  EXPECT_EQ(m.solver_status(), 1u);
+  EXPECT_EQ(m.inner_iterations(), 42u);
+  EXPECT_EQ(m.outer_iterations(), 3u);
+  EXPECT_EQ(m.primal_residual(), 1e-9);
+  EXPECT_EQ(m.solve_time_us(), 123.0);
+  EXPECT_EQ(m.n_contacts(), 2u);
+  EXPECT_EQ(m.contact_mode()[1], msg::CONTACT_SLIDE);
+  EXPECT_EQ(m.contact_impulse()[1][2], 0.04);
+  EXPECT_EQ(m.n_tasks(), 1u);
+  EXPECT_EQ(m.task_kind()[0], msg::TASK_BASE_POSE);
+  EXPECT_EQ(m.task_target()[0][2], 0.3);
+  EXPECT_EQ(m.base().position()[2], 0.3);
+  EXPECT_EQ(m.tau()[0], 2.0);
+  // A tick without a solve claims nothing.
+  t.report = nullptr;
+  t.tick = 6;
+  io.trace(t);
+  ASSERT_TRUE(sub.wait_for_accepted(2, 5s));
+  ASSERT_TRUE(sub.pop(m));
+  EXPECT_EQ(m.n_contacts(), 0u);
+  EXPECT_TRUE(std::isnan(m.solve_time_us()));
+}
+
+TEST(DdsIo, DiagnosticsCarrySolverAndLockstepCounters) {
+  const std::string ns = "ciid_diag_test_" + std::to_string(getpid());
+  tr::Participant mon = fake_participant(ns);
+  tr::SubscriberOptions<msg::Diagnostics> so;
+  so.queue = true;
+  tr::Subscriber<msg::Diagnostics> sub(mon, so);
+  DdsIo io(options(ns, false));
+  ASSERT_TRUE(sub.wait_for_matched(1, 10s));
+  DiagnosticsInput in;
+  in.ticks = 1000;
+  in.overruns = 2;
+  in.lockstep_timeouts = 2;
+  in.lockstep = true;
+  in.mode = Mode::kActive;
+  in.core.controller_failures = 3;
+  in.core.targets_accepted = 4;
+  in.core.targets_rejected = 5;
+  in.core.solver.valid = true;
+  in.core.solver.solver_status = 2;
+  in.core.solver.inner_iterations = 77;
+  in.core.solver.n_contacts = 4;
+  in.core.solver.dual_residual = 1e-6;
+  in.core.solver.contact_mode[3] = 2;
+  in.core.solver.contact_impulse[3] = {0.0, 0.0, 0.04};  // N·s over 1 ms: 40 N
+  in.core.solve_time = HistogramSummary{1000, 2'000'000, 3'000'000, 4'000'000};
+  // Reliable, but the writer may not have matched the reader yet: publish until one arrives.
+  ASSERT_TRUE(eventually([&] {
+    io.publish_diagnostics(in);
+    return sub.wait_for_accepted(1, 50ms);
+  }));
+  msg::Diagnostics d{};
+  ASSERT_TRUE(sub.pop(d));
+  EXPECT_EQ(d.ticks(), 1000u);
+  EXPECT_EQ(d.overruns(), 2u);
+  EXPECT_EQ(d.lockstep_timeouts(), 2u);
+  EXPECT_EQ(d.lockstep(), 1u);
+  EXPECT_EQ(d.controller_failures(), 3u);
+  EXPECT_EQ(d.targets_accepted(), 4u);
+  EXPECT_EQ(d.targets_rejected(), 5u);
+  EXPECT_EQ(d.solver_status(), 2u);
+  EXPECT_EQ(d.inner_iterations(), 77u);
+  EXPECT_EQ(d.n_contacts(), 4u);
+  EXPECT_EQ(d.dual_residual(), 1e-6);
+  EXPECT_EQ(d.contact_mode()[3], msg::CONTACT_STICK);
+  EXPECT_DOUBLE_EQ(d.contact_force()[3][2], 40.0);
+  EXPECT_EQ(d.solve_time_p50_us(), 2000.0);
+  EXPECT_EQ(d.solve_time_max_us(), 4000.0);
+  EXPECT_EQ(d.mode(), msg::MODE_ACTIVATE);
+}

@@ -175,3 +175,65 @@ TEST(LoopRunner, SchedFifoIsReportedAppliedOrWarned) {
   EXPECT_NE(r.scheduler_applied, !r.warnings.empty());
   EXPECT_EQ(loop.stats().ticks, 4u);
 }
+
+namespace {
+// Lockstep: a fake simulator that delivers the state of a tick on demand; tick `late` never comes
+// (the bounded wait expires), the others come at once.
+struct FakeSync final : LockstepSync {
+  std::int64_t late = -1;
+  std::array<std::uint64_t, 64> asked{};
+  std::atomic<std::size_t> calls{0};
+  bool wait_for_tick(std::uint64_t tick, std::int64_t deadline_ns,
+                     const std::atomic<bool>& stop) noexcept override {
+    asked[calls.load() % asked.size()] = tick;
+    calls.store(calls.load() + 1);
+    if (static_cast<std::int64_t>(tick) != late) return true;
+    while (monotonic_now_ns() < deadline_ns && !stop.load()) {
+    }
+    return false;
+  }
+};
+}  // namespace
+
+TEST(LoopRunner, LockstepRunsOneTickPerStateOnTheLockstepClock) {
+  constexpr std::size_t n = 50;
+  RecordingHandler h(n);
+  FakeSync sync;
+  sync.late = 7;
+  struct Flags final : TickHandler {
+    RecordingHandler& inner;
+    std::array<bool, 64> lockstep{}, got{};
+    explicit Flags(RecordingHandler& i) : inner(i) {}
+    bool on_tick(const TickInfo& info) noexcept override {
+      lockstep[info.tick] = info.lockstep;
+      got[info.tick] = info.lockstep_state;
+      return inner.on_tick(info);
+    }
+  } flags(h);
+  LoopSettings s;
+  s.period_ns = 2'000'000;
+  s.lockstep_timeout_ns = 5'000'000;
+  LoopRunner loop(s, flags, &sync);
+  const auto t0 = monotonic_now_ns();
+  loop.start();
+  loop.join();
+  const LoopStats st = loop.stats();
+  EXPECT_TRUE(st.lockstep);
+  EXPECT_EQ(st.ticks, n);
+  EXPECT_EQ(sync.calls.load(), n);
+  // Far faster than 50 periods of 2 ms: no wall-clock pacing (one 5 ms timeout only).
+  EXPECT_LT(monotonic_now_ns() - t0, 50 * s.period_ns);
+  for (std::size_t k = 0; k < n; ++k) {
+    EXPECT_EQ(sync.asked[k], k);
+    EXPECT_TRUE(flags.lockstep[k]);
+    EXPECT_EQ(flags.got[k], k != 7) << k;
+    EXPECT_EQ(h.rec[k].slot, k);
+    EXPECT_EQ(h.rec[k].deadline, kLockstepEpochNs + static_cast<std::int64_t>(k) * s.period_ns);
+  }
+  // The expired wait is an overrun and a lockstep timeout; nothing is skipped.
+  EXPECT_EQ(st.overruns, 1u);
+  EXPECT_EQ(st.lockstep_timeouts, 1u);
+  EXPECT_EQ(st.missed_slots, 0u);
+  EXPECT_GE(st.wake_latency.max_ns, s.lockstep_timeout_ns);
+  EXPECT_EQ(h.allocations.load(), 0u);
+}

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "alloc_counter.hpp"
@@ -53,6 +54,19 @@ struct SimIo final : RobotIo {
   void write(std::span<const JointCommand> c, bool enable, Mode) noexcept override {
     enabled = enable;
     for (std::size_t i = 0; i < c.size(); ++i) last[i] = c[i];
+  }
+  // Targets as a DDS transport hands them to the tick: once per sample.
+  TargetsInput targets{};
+  bool targets_pending = false;
+  bool poll_targets(TargetsInput& out) noexcept override {
+    if (!targets_pending) return false;
+    out = targets;
+    targets_pending = false;
+    return true;
+  }
+  void send(const TargetsInput& t) {
+    targets = t;
+    targets_pending = true;
   }
   // What a motor driver does with the command (MIT law), per simulator joint.
   void apply() noexcept {
@@ -134,6 +148,21 @@ struct Rig {
   }
 };
 
+TaskTargetInput base_target(double z) {
+  TaskTargetInput t;
+  std::snprintf(t.name.data(), t.name.size(), "base");
+  t.kind = TaskKind::kBasePose;
+  t.position = {0.0, 0.0, z};
+  t.orientation = {0, 0, 0, 1};
+  return t;
+}
+TargetsInput one(const TaskTargetInput& t) {
+  TargetsInput in;
+  in.n = 1;
+  in.tasks[0] = t;
+  return in;
+}
+
 TEST(DaemonQpcc, Go2StandsTwoSecondsInLockstepWithTheSimulator) {
   Rig r;
   ASSERT_NO_FATAL_FAILURE(r.activate());
@@ -189,12 +218,172 @@ TEST(DaemonQpcc, TickDoesNotAllocateOverThousandsOfTicks) {
   std::size_t allocations = 0;
   for (int k = 0; k < 3000; ++k) {
     ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    // Targets now and then (a good one and a bad one): their intake allocates nothing either.
+    if (k % 100 == 10) r.io->send(one(base_target(0.30)));
+    if (k % 100 == 60) r.io->send(one(base_target(std::nan(""))));
     test::start_counting_allocations();
     r.tick();
     allocations += test::stop_counting_allocations();
   }
   EXPECT_EQ(r.core->mode(), Mode::kActive);
   EXPECT_EQ(allocations, 0u);
+}
+
+TEST(DaemonQpcc, ReportCarriesSolverContactsAndTasksAndImpulsesCarryTheWeight) {
+  Rig r;
+  ASSERT_NO_FATAL_FAILURE(r.activate());
+  for (int k = 0; k < 300; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+  }
+  const ControllerReport* rep = r.ctrl->report();
+  ASSERT_NE(rep, nullptr);
+  ASSERT_TRUE(rep->valid);
+  const control::Command& cmd = r.ctrl->last_command();
+  EXPECT_EQ(rep->status, static_cast<std::uint32_t>(cmd.diagnostics.status));
+  EXPECT_EQ(rep->solver_status, static_cast<std::uint32_t>(cmd.diagnostics.solver_status));
+  EXPECT_EQ(rep->inner_iterations, static_cast<std::uint32_t>(cmd.diagnostics.iterations));
+  EXPECT_EQ(rep->primal_residual, cmd.diagnostics.primal_residual);
+  EXPECT_GT(rep->solve_time_us, 0.0);
+  ASSERT_EQ(rep->n_contacts, 4u);
+  // Standing still: the predicted contact impulses over one tick carry the weight, m g dt, and
+  // have no net horizontal part (world axes, rotated out of each contact frame).
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (std::size_t c = 0; c < 4; ++c) {
+    EXPECT_TRUE(rep->contact_mode[c] == ContactMode::kStick || rep->contact_mode[c] == ContactMode::kSlide);
+    for (int k = 0; k < 3; ++k) sum[k] += rep->contact_impulse[c][static_cast<std::size_t>(k)];
+  }
+  for (std::size_t c = 4; c < kMaxContacts; ++c) EXPECT_EQ(rep->contact_mode[c], ContactMode::kNone);
+  const double mg_dt = r.ctrl->controller().model().total_mass() * 9.81 * 1e-3;
+  EXPECT_NEAR(sum.z(), mg_dt, 0.1 * mg_dt);
+  EXPECT_LT(std::hypot(sum.x(), sum.y()), 0.05 * mg_dt);
+  // Tasks: base (base_pose: position then quaternion) and posture (no values).
+  const control::Controller& c = r.ctrl->controller();
+  ASSERT_EQ(rep->n_tasks, c.tasks().size());
+  const auto b = static_cast<std::size_t>(c.task_index("base"));
+  EXPECT_EQ(rep->task_kind[b], TaskKind::kBasePose);
+  EXPECT_EQ(rep->task_target[b][2], 0.30);
+  EXPECT_EQ(rep->task_target[b][6], 1.0);  // identity orientation: w = 1
+  EXPECT_EQ(rep->task_measured[b][2], r.sim->q()[2]) << "measured = the state the tick ran on";
+  const auto p = static_cast<std::size_t>(c.task_index("posture"));
+  EXPECT_EQ(rep->task_kind[p], TaskKind::kPosture);
+  EXPECT_TRUE(std::isnan(rep->task_target[p][0]));
+}
+
+TEST(DaemonQpcc, TargetsReachTheControllerAndMoveTheRobot) {
+  Rig r;
+  ASSERT_NO_FATAL_FAILURE(r.activate());
+  for (int k = 0; k < 200; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+  }
+  // Two samples before one tick: the freshest wins (the transport keeps only the latest).
+  r.io->send(one(base_target(0.25)));
+  r.io->send(one(base_target(0.28)));
+  const auto b = static_cast<std::size_t>(r.ctrl->controller().task_index("base"));
+  for (int k = 0; k < 1200; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+    ASSERT_EQ(r.core->mode(), Mode::kActive) << k;
+  }
+  EXPECT_EQ(r.ctrl->targets()[b].position.z(), 0.28);
+  EXPECT_EQ(r.ctrl->targets_accepted(), 1u);
+  EXPECT_EQ(r.core->diagnostics().targets_accepted, 1u);
+  EXPECT_NEAR(r.sim->q()[2], 0.28, 3e-3) << "the base went to the new height";
+  EXPECT_EQ(r.ctrl->report()->task_target[b][2], 0.28);
+}
+
+TEST(DaemonQpcc, MalformedTargetsAreDroppedWholeAndCounted) {
+  Rig r;
+  ASSERT_NO_FATAL_FAILURE(r.activate());
+  const control::Controller& c = r.ctrl->controller();
+  const auto b = static_cast<std::size_t>(c.task_index("base"));
+  const auto p = static_cast<std::size_t>(c.task_index("posture"));
+  const Eigen::VectorXd posture0 = r.ctrl->targets()[p].joints_q;
+  std::vector<TargetsInput> bad;
+  {
+    TaskTargetInput t = base_target(0.2);
+    std::snprintf(t.name.data(), t.name.size(), "no_such_task");
+    bad.push_back(one(t));
+  }
+  {
+    TaskTargetInput t = base_target(0.2);
+    t.kind = TaskKind::kCom;  // not the task's kind
+    bad.push_back(one(t));
+  }
+  {
+    TaskTargetInput t = base_target(0.2);
+    t.gains_override = true;
+    bad.push_back(one(t));
+  }
+  {
+    TaskTargetInput t = base_target(0.2);
+    t.orientation = {0, 0, 0, 2};  // not a unit quaternion
+    bad.push_back(one(t));
+  }
+  {
+    // A good posture entry followed by a bad base entry: nothing of the sample is applied.
+    TaskTargetInput post;
+    std::snprintf(post.name.data(), post.name.size(), "posture");
+    post.kind = TaskKind::kPosture;
+    post.joint_positions.fill(0.1);
+    TaskTargetInput base = base_target(std::nan(""));
+    TargetsInput in;
+    in.n = 2;
+    in.tasks[0] = post;
+    in.tasks[1] = base;
+    bad.push_back(in);
+  }
+  for (const auto& in : bad) {
+    r.io->send(in);
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+  }
+  EXPECT_EQ(r.ctrl->targets_rejected(), bad.size());
+  EXPECT_EQ(r.ctrl->targets_accepted(), 0u);
+  EXPECT_EQ(r.core->diagnostics().targets_rejected, bad.size());
+  EXPECT_EQ(r.ctrl->targets()[b].position.z(), 0.30);
+  EXPECT_EQ(r.ctrl->targets()[p].joints_q, posture0);
+  EXPECT_EQ(r.core->mode(), Mode::kActive) << "a dropped sample is not a fault";
+  // A good posture sample is applied (actuated joints in model order), the base target kept.
+  TaskTargetInput post;
+  std::snprintf(post.name.data(), post.name.size(), "posture");
+  post.kind = TaskKind::kPosture;
+  for (std::size_t j = 0; j < 12; ++j)
+    post.joint_positions[j] = posture0[static_cast<Eigen::Index>(j)] + 0.01;
+  r.io->send(one(post));
+  ASSERT_NO_FATAL_FAILURE(r.sim_step());
+  r.tick();
+  EXPECT_EQ(r.ctrl->targets_accepted(), 1u);
+  EXPECT_NEAR((r.ctrl->targets()[p].joints_q - posture0).maxCoeff(), 0.01, 1e-15);
+  EXPECT_EQ(r.ctrl->targets()[b].position.z(), 0.30);
+}
+
+TEST(DaemonQpcc, HoldDiscardsTargetsThatArriveMeanwhile) {
+  Rig r;
+  ASSERT_NO_FATAL_FAILURE(r.activate());
+  const auto b = static_cast<std::size_t>(r.ctrl->controller().task_index("base"));
+  r.core->requests().post(Request::kHold);
+  ASSERT_NO_FATAL_FAILURE(r.sim_step());
+  r.tick();
+  ASSERT_EQ(r.core->mode(), Mode::kHold);
+  r.io->send(one(base_target(0.27)));
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+  }
+  EXPECT_EQ(r.ctrl->targets()[b].position.z(), 0.30);
+  r.core->requests().post(Request::kActivate);  // resume
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+  }
+  ASSERT_EQ(r.core->mode(), Mode::kActive);
+  EXPECT_EQ(r.ctrl->targets()[b].position.z(), 0.30) << "a target from the hold is not replayed";
+  r.io->send(one(base_target(0.27)));
+  ASSERT_NO_FATAL_FAILURE(r.sim_step());
+  r.tick();
+  EXPECT_EQ(r.ctrl->targets()[b].position.z(), 0.27);
 }
 
 TEST(DaemonQpcc, MissingBaseStateIsASolverFailureThatHoldsThenDamps) {

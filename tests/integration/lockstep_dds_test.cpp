@@ -189,3 +189,43 @@ TEST(LockstepDds, Go2StandsTenSecondsAndTwoRunsGiveTheSameTrace) {
     std::filesystem::remove_all(b.dir);
   }
 }
+
+TEST(LockstepDds, EachSideAloneGivesUpOrStopsCleanly) {
+  const int domain = 221 + static_cast<int>(getpid() % 10);
+  const std::vector<std::pair<std::string, std::string>> env{{"CIID_DDS_DOMAIN", std::to_string(domain)}};
+  char tmpl[] = "/tmp/ciid-lockstep-alone-XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  // A simulator whose daemon never comes: exits 1 after --lockstep-timeout.
+  Process sim = ciid::test::spawn(CIID_SIM_PATH,
+                                  {"--config", ciid::test::config_path("scenes/go2_drop.yaml").string(),
+                                   "--set", "control.mode=zero", "--lockstep", "--lockstep-timeout", "1"},
+                                  env, dir + "/sim.log");
+  EXPECT_EQ(ciid::test::wait_exit(sim, 60s), 1);
+  const std::string slog = ciid::test::read_file(dir + "/sim.log");
+  EXPECT_NE(slog.find("lockstep: 0 ticks"), std::string::npos) << slog;
+  EXPECT_NE(slog.find("gave up"), std::string::npos) << slog;
+  // A daemon whose simulator never comes: exits 1 after lockstep.start_timeout_s, naming the key.
+  const std::vector<std::string> daemon_args{
+      "--config", ciid::test::config_path("daemon/go2_qpcc_lockstep.yaml").string(),
+      "--set",    "dds.domain=" + std::to_string(domain),
+      "--set",    "lockstep.start_timeout_s=1"};
+  Process d = ciid::test::spawn(CIIDD_PATH, daemon_args, env, dir + "/ciidd.log");
+  EXPECT_EQ(ciid::test::wait_exit(d, 60s), 1);
+  const std::string dlog = ciid::test::read_file(dir + "/ciidd.log");
+  EXPECT_NE(dlog.find("lockstep.start_timeout_s"), std::string::npos) << dlog;
+  // SIGTERM while it waits for its simulator: exits 0 at once, without waiting out the timeout.
+  std::vector<std::string> args = daemon_args;
+  args.back() = "lockstep.start_timeout_s=60";
+  d = ciid::test::spawn(CIIDD_PATH, args, env, dir + "/ciidd2.log");
+  std::this_thread::sleep_for(1s);
+  ciid::test::terminate(d);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(ciid::test::wait_exit(d, 30s), 0) << ciid::test::read_file(dir + "/ciidd2.log");
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 5s);
+  // Lockstep over CAN is refused at start (not implemented), naming the key.
+  args.back() = "io.mode=can";
+  d = ciid::test::spawn(CIIDD_PATH, args, env, dir + "/ciidd3.log");
+  EXPECT_EQ(ciid::test::wait_exit(d, 30s), 2);
+  EXPECT_NE(ciid::test::read_file(dir + "/ciidd3.log").find("lockstep.enabled"), std::string::npos);
+  if (!::testing::Test::HasFailure()) std::filesystem::remove_all(dir);
+}
