@@ -28,8 +28,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 # Each library is one target in its own folder; dependencies point one way:
-# solver <- transport, hw <- daemon, sim, cli. Folders are added as they appear.
-foreach(dir solver idl transport hw daemon sim cli)
+# solver <- transport, hw <- daemon, sim <- scenario <- cli. Folders are added as they appear.
+foreach(dir solver idl transport hw daemon sim scenario cli)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

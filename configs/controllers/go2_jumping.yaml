@@ -17,20 +17,31 @@ joint_limits:
   weight: 1.0e4
 solver:
   # Small initial penalties with a strong mode profile: measured to converge on these problems
-  # (Go2 standing: 116 iterations; the qpcc defaults stop at max_iter).
+  # (Go2 standing: 116 iterations; the qpcc defaults stop at max_iter). The closed-loop jump
+  # scenario (configs/scenarios/go2_jumping.yaml) overrides this with the default schedule.
   penalty_init: 1.0e-5
   mode_penalty_ratio: 1.0e6
   max_iter: 3000
   eps_abs: 1.0e-9
   eps_rel: 1.0e-9
 tasks:
+  # The base pose as two tasks on the root frame (position, orientation), so a jump script can let
+  # go of the height in flight (nothing can change it there) while the orientation stays held.
   - name: base
     type: base_pose
-    weight: [10, 10, 100, 100, 100, 100]
-    kp: [50, 50, 400, 100, 100, 100]
-    kd: [14, 14, 40, 20, 20, 20]
+    mask: [1, 1, 1, 0, 0, 0]
+    weight: [10, 10, 100, 0, 0, 0]
+    kp: [50, 50, 400, 0, 0, 0]
+    kd: [14, 14, 40, 0, 0, 0]
     target:
       position: [0.0, 0.0, 0.55]
+  - name: base_orientation
+    type: base_pose
+    mask: [0, 0, 0, 1, 1, 1]
+    weight: [0, 0, 0, 100, 100, 100]
+    kp: [0, 0, 0, 100, 100, 100]
+    kd: [0, 0, 0, 20, 20, 20]
+    target:
       rpy: [0.0, 0.0, 0.0]
   - name: posture
     type: posture

@@ -1,6 +1,7 @@
-# Panda sanding: press the pad on the table with a normal-force target while the pad slides along x
-# (paper Fig. 1, top). Orientation held, pad x/y tracked (velocity target set at run time), the
-# normal direction left to the force task.
+# Panda sanding (paper Fig. 1 top, Fig. 4): 6D tracking of the sanding pad. The pad's x/y follow a
+# path on the table, its orientation is held pad-down, its height is tracked while approaching
+# (pad_z) and handed over to the normal-force task (pad_force) once in contact. The scenario
+# (configs/scenarios/franka_sanding.yaml) switches the two with the tasks' weight_scale.
 robot:
   urdf: ../robots/panda/panda.urdf
   floating_base: false
@@ -12,7 +13,9 @@ contact:
   max_contacts: 5      # the pad's five spheres
 regularization:
   torques: 1.0e-10        # weight on torque impulses (toward zero)
-  contacts: 0.0      # weight on contact impulses (spreads the load)
+  # Weight on contact impulses: above the torque weight, so with the pad at rest the controller
+  # does not lean on friction to save torque (tangential impulses stay inside the cone: stick).
+  contacts: 1.0e-8
 solver:
   # Small initial penalties with a strong mode profile: measured to converge on these problems
   # (Go2 standing: 116 iterations; the qpcc defaults stop at max_iter).
@@ -27,8 +30,8 @@ tasks:
     frame: sanding_pad
     mask: [1, 1, 0]
     weight: 100
-    kp: 0
-    kd: 0
+    kp: 400
+    kd: 40
     target:
       velocity: [0.05, 0.0, 0.0]
   - name: pad_orientation
@@ -46,6 +49,13 @@ tasks:
     weight: 1.0e6
     target:
       force: 20.0
+  - name: pad_z
+    type: frame_position
+    frame: sanding_pad
+    mask: [0, 0, 1]
+    weight: 100
+    kp: 100
+    kd: 20
   - name: posture
     type: posture
     weight: 1.0e-4

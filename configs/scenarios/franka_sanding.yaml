@@ -1,0 +1,106 @@
+# Franka sanding (paper Sec. IV, Fig. 4): the pad comes down onto the table, makes contact, tracks a
+# normal force while sliding along an L-shaped path on the table top, then comes to rest pressing.
+#   ciid scenario franka_sanding [--set force=30] [--set mu=0.6] [--set table_height=0.25]
+name: franka_sanding
+description: Panda sanding pad pressed on a table with a normal-force target while sliding (6D task)
+plot: sanding
+duration: 7.0
+parameters:
+  force: 20.0          # N, normal force target in contact
+  mu: 0.4              # table friction (the controller's model and the simulator's)
+  table_height: 0.30   # m, height of the table top
+  speed: 0.05          # m/s, pad speed along the path
+  touch: 2.0           # N, predicted normal force that counts as "in contact" for the script
+
+# The world, shared by the controller config and the simulator scene.
+environment:
+  objects:
+    - {name: floor, type: plane, point: [0.0, 0.0, 0.0], normal: [0.0, 0.0, 1.0], mu: 0.6}
+    - name: table
+      type: box
+      position: [0.55, 0.0, "${table_height / 2}"]
+      size: [0.6, 1.0, $table_height]
+      mu: $mu
+
+controller:
+  file: ../controllers/panda_sanding.yaml
+  set: {}             # dotted keys of the controller config to override
+
+scene:                 # ciid-sim scene (docs/scenes.md); environment and initial state filled in
+  robot:
+    urdf: ../robots/panda/panda.urdf
+    floating_base: false
+  contact:
+    links: [sanding_pad]
+    margin: 0.005
+    max_contacts: 8
+  sim:
+    dt: 0.001
+    solver: admm
+
+initial:               # pad 2 cm above the table, pointing down (IK from the ready pose)
+  joints: {panda_joint1: 0.0, panda_joint2: -0.3, panda_joint3: 0.0, panda_joint4: -2.2,
+           panda_joint5: 0.0, panda_joint6: 2.0, panda_joint7: 0.785}
+  ik: {frame: sanding_pad, position: [0.45, -0.05, "${table_height + 0.02}"], rpy: ["${pi}", 0.0, 0.0]}
+
+track_frame: sanding_pad
+
+# Target script: phases in order; each task change ramps from the phase-start value over `ramp`
+# seconds (default the phase duration). A velocity target moves the position target along.
+script:
+  - name: settle
+    duration: 0.1
+    tasks:
+      pad_force: {weight: 0.0, force: $touch, ramp: 0.0}
+  - name: approach     # down at 4 cm/s until the controller predicts a contact force
+    duration: 0.2
+    until: contact
+    threshold: $touch
+    timeout: 2.0
+    tasks:
+      pad_z: {velocity: [0.0, 0.0, -0.04], ramp: 0.1}
+  - name: engage       # one tick: height task off, force task on (at the touch force)
+    duration: 0.001
+    tasks:
+      pad_z: {weight: 0.0, velocity: [0.0, 0.0, 0.0], ramp: 0.0}
+      pad_force: {weight: 1.0, ramp: 0.0}
+  - name: press        # the force target ramps up
+    duration: 0.5
+    tasks:
+      pad_force: {force: $force, ramp: 0.4}
+  - name: accelerate
+    duration: 0.3
+    tasks:
+      pad_xy: {velocity: [$speed, 0.0, 0.0]}
+  - name: slide_x
+    duration: 1.6
+    expect: slide
+  - name: turn
+    duration: 0.6
+    expect: slide
+    tasks:
+      pad_xy: {velocity: [0.0, $speed, 0.0]}
+  - name: slide_y
+    duration: 1.2
+    expect: slide
+  - name: stop
+    duration: 0.3
+    tasks:
+      pad_xy: {velocity: [0.0, 0.0, 0.0]}
+  - name: rest
+    duration: 1.0
+    expect: stick
+
+metrics:
+  force_rms:            {kind: force_error_rms, task: pad_force, phases: [accelerate, slide_x, turn, slide_y, stop, rest], max: 1.0, unit: N}
+  force_max:            {kind: force_error_max, task: pad_force, phases: [accelerate, slide_x, turn, slide_y, stop, rest], max: 3.0, unit: N}
+  force_prediction_rms: {kind: force_prediction_rms, phases: [press, accelerate, slide_x, turn, slide_y, stop, rest], max: 1.0, unit: N}
+  slide_fraction:       {kind: mode_fraction, mode: slide, phases: [slide_x, turn, slide_y], min: 0.9}
+  stick_fraction:       {kind: mode_fraction, mode: stick, phases: [rest], skip: 0.2, min: 0.9}
+  in_contact_fraction:  {kind: contact_fraction, phases: [press, accelerate, slide_x, turn, slide_y, stop, rest], skip: 0.05, min: 0.99}
+  path_rms:             {kind: path_error_rms, task: pad_xy, phases: [accelerate, slide_x, turn, slide_y, stop, rest], max: 0.002, unit: m}
+  path_max:             {kind: path_error_max, task: pad_xy, phases: [accelerate, slide_x, turn, slide_y, stop, rest], max: 0.005, unit: m}
+  pad_tilt_max:         {kind: max_of, column: ori_err_pad_orientation, phases: [press, accelerate, slide_x, turn, slide_y, stop, rest], max: 0.05, unit: rad}
+  joint_limit_violation: {kind: max_of, column: limit_violation, max: 0.01, unit: rad}
+  failures:             {max: 0}
+  max_penetration:      {max: 0.002, unit: m}

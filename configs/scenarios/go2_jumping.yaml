@@ -1,0 +1,99 @@
+# Go2 jumping (paper Sec. IV, Fig. 5): from standing, the base-height target dips, then rises fast
+# enough that the controller itself breaks the four foot contacts (it is never told to), the robot
+# flies, lands, and the contacts are re-established and held.
+#   ciid scenario go2_jumping [--set jump_height=0.08] [--set mu=0.5]
+name: go2_jumping
+description: Go2 jump driven by a base-height target alone; contact breaking and landing left to the QPCC
+plot: jumping
+duration: 2.0
+parameters:
+  jump_height: 0.10    # m, base-height target above standing at the top of the push
+  crouch: 0.05         # m, dip before the push
+  push_time: 0.20      # s, crouch to top of the target
+  flight_weight: 0.001  # base-height weight scale in flight
+  flight_orientation_weight: 0.1
+  flight_posture_weight: 100.0
+  land_sink: 0.03      # m, the height target at touchdown is this far below standing
+  land_posture_weight: 30.0  # posture weight scale after touchdown (brings every foot down)
+  mu: 0.8              # ground friction (the controller's model and the simulator's)
+
+environment:
+  objects:
+    - {name: ground, type: plane, point: [0.0, 0.0, 0.0], normal: [0.0, 0.0, 1.0], mu: $mu}
+
+controller:
+  file: ../controllers/go2_jumping.yaml
+  # The qpcc default penalty schedule (penalty_init 0.1, mode_penalty_ratio 1e3), as ciidd's
+  # go2_standing_daemon.yaml. Measured in this loop: it keeps the four feet sticking through the
+  # crouch and the push and breaks all four together at lift-off, although it often stops at
+  # max_iter while in contact. The config's own schedule (1e-5 / 1e6) converges on static states
+  # but here predicted sliding feet and lost one as soon as the base target moved.
+  set:
+    solver: {max_iter: 2000, eps_abs: 1.0e-10, eps_rel: 1.0e-10}
+
+scene:
+  robot:
+    urdf: ../robots/go2/go2.urdf
+    floating_base: true
+  contact:
+    links: [FL_foot, FR_foot, RL_foot, RR_foot, base]
+    margin: 0.01
+    max_contacts: 16
+  sim:
+    dt: 0.001
+    solver: admm
+
+initial:               # standing posture, feet resting on the ground
+  joints: {FL_hip_joint: 0.0, FL_thigh_joint: 0.8, FL_calf_joint: -1.5,
+           FR_hip_joint: 0.0, FR_thigh_joint: 0.8, FR_calf_joint: -1.5,
+           RL_hip_joint: 0.0, RL_thigh_joint: 0.8, RL_calf_joint: -1.5,
+           RR_hip_joint: 0.0, RR_thigh_joint: 0.8, RR_calf_joint: -1.5}
+  on_ground: true
+
+track_frame: base
+
+script:
+  - name: stand
+    duration: 0.2
+  - name: crouch
+    duration: 0.25
+    tasks:
+      base: {move: [0.0, 0.0, "${-crouch}"]}
+  - name: push         # the target rises fast: the legs run out of stroke, the feet must leave
+    duration: $push_time
+    tasks:
+      base: {move: [0.0, 0.0, "${crouch + jump_height}"]}
+  - name: flight       # ballistic: the height cannot be tracked, so the base task lets go, the
+    duration: 0.05     # legs take the landing posture; ends at touchdown (predicted force)
+    until: contact
+    threshold: 20.0
+    timeout: 1.0
+    tasks:
+      base: {weight: $flight_weight, move: [0.0, 0.0, "${-jump_height - land_sink}"], ramp: 0.0}
+      base_orientation: {weight: $flight_orientation_weight, ramp: 0.0}
+      posture: {weight: $flight_posture_weight, ramp: 0.0}
+  - name: land         # the base task takes over again and brakes the fall
+    duration: 0.3
+    tasks:
+      base: {weight: 1.0, move: [0.0, 0.0, $land_sink], ramp: 0.0}
+      base_orientation: {weight: 1.0, ramp: 0.1}
+      posture: {weight: $land_posture_weight, ramp: 0.1}
+  - name: hold
+    duration: 1.0
+    expect: stick
+
+metrics:
+  apex_error:        {kind: apex_error, target: "${jump_height}", max: 0.03, unit: m}
+  flight_time:       {min: 0.05, unit: s}
+  contacts_broken_by_controller: {min: 4}
+  contacts_remade:   {window: 0.2, min: 4}   # feet resting on the ground in the simulator
+  # Not bounded yet: feet carrying >= 1 N, and feet the controller predicts sticking, over the end.
+  # While the QPCC stops at max_iter on the standing robot (before the solver rewrite), the load of
+  # the statically indeterminate stance often ends on three feet, the fourth resting unloaded and
+  # labelled break or slide.
+  loaded_at_end:     {window: 0.2}
+  sticking_at_end:   {window: 0.2}
+  landing_orientation_error: {task: base_orientation, window: 0.5, max: 0.15, unit: rad}
+  joint_limit_violation: {kind: max_of, column: limit_violation, max: 0.02, unit: rad}
+  failures:          {max: 0}
+  max_penetration:   {max: 0.005, unit: m}

@@ -1,0 +1,177 @@
+#pragma once
+// Scenarios: a controller config, a simulator scene and a target script run together in closed
+// loop, with metrics and bounds (configs/scenarios/, docs/scenarios.md).
+//
+//   Scenario sc = load_scenario("configs/scenarios/franka_sanding.yaml", {"force=30"}, "out/x");
+//   Harness h(sc);  h.run();            // in-process lockstep: controller tick, then one sim step
+//   nlohmann::json summary = summarize(sc, h.trace());   // metrics against the scenario's bounds
+//   h.trace().write_csv("out/x/trace.csv");
+//
+// Everything here is configure-time or offline code (it allocates and may throw ConfigError),
+// except what Harness::tick() calls on the controller and the simulator, which are real-time safe
+// themselves. The harness is the test bench of the product's controller, not part of the daemon.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+#include "ciid/control/controller.hpp"
+#include "ciid/sim/scene.hpp"
+#include "ciid/sim/simulator.hpp"
+
+namespace ciid::scenario {
+
+// ---- target script ------------------------------------------------------------------------
+
+enum class Profile { kSmooth, kLinear };  // smooth: quintic (zero velocity/acceleration at ends)
+
+// What one phase does to one task's target. Each field present moves from its value at the phase
+// start to the given end value over `ramp` seconds.
+struct TaskChange {
+  std::string task;
+  int task_index = -1;
+  std::optional<Eigen::Vector3d> position;  // absolute end position (world)
+  std::optional<Eigen::Vector3d> move;      // end position relative to the phase start
+  std::optional<Eigen::Vector3d> velocity;  // end velocity; the position is integrated from it
+  std::optional<Eigen::Matrix3d> rotation;  // end orientation (from `rpy`)
+  std::optional<double> force;              // end normal force target [N]
+  std::optional<double> weight;             // end weight_scale
+  double ramp = 0.0;                        // s (0: the value is set at once)
+  Profile profile = Profile::kSmooth;
+};
+
+// Expected contact mode of in-contact ticks during a phase (for the mode metrics).
+enum class Expect { kAny, kStick, kSlide, kBreak };
+
+struct Phase {
+  std::string name;
+  double duration = 0.0;           // s; with `until`, the earliest end
+  bool until_contact = false;      // ends when the controller predicts a normal force >= threshold
+  double contact_threshold = 1.0;  // N, held for contact_ticks consecutive ticks
+  int contact_ticks = 5;
+  double timeout = 0.0;  // s, with until_contact (0: none)
+  Expect expect = Expect::kAny;
+  std::vector<TaskChange> changes;
+};
+
+// ---- the scenario ---------------------------------------------------------------------------
+
+struct MetricSpec {
+  std::string name;  // key in the summary (also selects the computation, see docs/scenarios.md)
+  std::string kind;  // computation; defaults to name
+  YAML::Node params;
+  std::optional<double> min, max;
+};
+
+struct Scenario {
+  std::filesystem::path file;      // the scenario YAML
+  std::filesystem::path work_dir;  // generated controller.yaml and scene.yaml land here
+  std::string name, description, plot;
+  double duration = 1.0;
+  YAML::Node root;                        // after --set overrides and parameter substitution
+  std::filesystem::path controller_file;  // generated (environment and overrides applied)
+  std::filesystem::path scene_file;       // generated (environment, initial state applied)
+  std::string track_frame;                // frame recorded in the trace ("" = none)
+  std::vector<Phase> phases;
+  std::vector<MetricSpec> metrics;
+  double overrun_us = 1000.0;  // controller step time counted as an overrun
+};
+
+// Loads a scenario: applies `overrides` ("key=value": a parameter name, else a dotted path into the
+// scenario document), substitutes $name and ${expression} values, writes the controller config and
+// the scene into work_dir (created) and resolves the initial state. Throws ConfigError.
+Scenario load_scenario(const std::filesystem::path& file, const std::vector<std::string>& overrides,
+                       const std::filesystem::path& work_dir);
+
+// Scenario files shipped in configs/scenarios (name → path), for `ciid scenario NAME`.
+std::filesystem::path find_scenario(const std::string& name_or_path,
+                                    const std::filesystem::path& configs_dir);
+
+// Evaluates "${...}" arithmetic (+ - * / parentheses, numbers, parameter names). Exposed for tests.
+double evaluate(const std::string& expression, const YAML::Node& parameters, const std::string& file,
+                const std::string& key);
+
+// ---- the trace ------------------------------------------------------------------------------
+
+// Column-wise record of a run, one row per control tick (see docs/scenarios.md for the columns).
+class Trace {
+ public:
+  int add_column(const std::string& name);                  // configure time
+  [[nodiscard]] int column(const std::string& name) const;  // -1 if absent
+  [[nodiscard]] const std::vector<std::string>& names() const noexcept { return names_; }
+  [[nodiscard]] std::size_t rows() const noexcept { return cols_.empty() ? 0 : cols_[0].size(); }
+  [[nodiscard]] const std::vector<double>& col(const std::string& name) const;  // throws if absent
+  [[nodiscard]] const std::vector<double>& col(int i) const { return cols_[static_cast<std::size_t>(i)]; }
+  void reserve(std::size_t n);
+  // Row assembly: set() into the pending row, then commit().
+  void set(int c, double v) noexcept { row_[static_cast<std::size_t>(c)] = v; }
+  void commit();
+  void write_csv(const std::filesystem::path& path) const;
+  static Trace read_csv(const std::filesystem::path& path);
+
+ private:
+  std::vector<std::string> names_;
+  std::vector<std::vector<double>> cols_;
+  std::vector<double> row_;
+};
+
+// ---- the in-process lockstep harness --------------------------------------------------------
+
+class Harness {
+ public:
+  explicit Harness(const Scenario& scenario);
+  ~Harness();
+  Harness(const Harness&) = delete;
+  Harness& operator=(const Harness&) = delete;
+
+  // Runs `duration` seconds (default: the scenario's) of ticks.
+  void run(std::optional<double> duration = std::nullopt);
+  // One tick: script → controller step at the simulator's state → torques → one simulator step.
+  void tick();
+
+  [[nodiscard]] const Trace& trace() const noexcept { return trace_; }
+  [[nodiscard]] control::Controller& controller() noexcept { return *ctrl_; }
+  [[nodiscard]] sim::Simulator& simulator() noexcept { return *sim_; }
+  [[nodiscard]] const control::Command& last_command() const noexcept { return cmd_; }
+  [[nodiscard]] int phase() const noexcept { return phase_; }
+  [[nodiscard]] double wall_time_s() const noexcept { return wall_s_; }
+
+ private:
+  void setup_trace();
+  void update_targets(double t);
+  void start_phase(int p, double t);
+  void record(double t);
+
+  const Scenario& sc_;
+  std::unique_ptr<control::Controller> ctrl_;
+  sim::Scene scene_;
+  std::unique_ptr<sim::Simulator> sim_;
+  control::Controller::Targets targets_, phase_start_;
+  control::State state_;
+  control::Command cmd_;
+  Trace trace_;
+  int phase_ = -1;
+  double phase_t0_ = 0.0;
+  std::vector<bool> vel_mode_;  // per task: the position target integrates the velocity target
+  int contact_streak_ = 0;
+  double ctrl_fn_ = 0.0;  // last tick's predicted normal force sum [N]
+  double wall_s_ = 0.0;
+  int na_ = 0;
+  // Trace column indices.
+  struct Cols;
+  std::unique_ptr<Cols> c_;
+};
+
+// ---- metrics --------------------------------------------------------------------------------
+
+// Computes every metric of the scenario on the trace and the solver statistics; "passed" is true
+// when each bounded metric is within its bound. `mode` labels how the run was made.
+nlohmann::json summarize(const Scenario& scenario, const Trace& trace, const std::string& mode);
+
+}  // namespace ciid::scenario

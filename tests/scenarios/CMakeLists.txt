@@ -1,0 +1,17 @@
+# Closed-loop scenarios (controller + simulator in lockstep, in process): each metric within its
+# bound, a --set variation of each, determinism across two runs. One binary per robot so each stays
+# well under a minute on 2 cores.
+ciid_add_test(NAME test_scenario_load SOURCES load_test.cpp LIBS ciid::scenario)
+ciid_add_test(NAME test_scenario_sanding SOURCES sanding_test.cpp LIBS ciid::scenario TIMEOUT 300)
+ciid_add_test(NAME test_scenario_jumping SOURCES jumping_test.cpp LIBS ciid::scenario TIMEOUT 300)
+# The command end to end: exit 0 and its files on a passing run, 1 when a bound is missed.
+add_test(NAME ciid_scenario_cli_passes
+         COMMAND ciid scenario panda_free_space --duration 1 --no-plot --quiet
+                 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_free_space)
+add_test(NAME ciid_scenario_cli_missed_bound_exits_1
+         COMMAND ciid scenario panda_free_space --duration 1 --no-plot --quiet --set metrics.path_max.max=1e-9
+                 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_free_space_miss)
+set_tests_properties(ciid_scenario_cli_missed_bound_exits_1 PROPERTIES WILL_FAIL TRUE)
+add_test(NAME ciid_scenario_cli_bad_key_exits_2
+         COMMAND ciid scenario panda_free_space --no-plot --set nosuchkey=1 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_bad)
+set_tests_properties(ciid_scenario_cli_bad_key_exits_2 PROPERTIES PASS_REGULAR_EXPRESSION "nosuchkey")

@@ -1,0 +1,87 @@
+// Scenario files: parameter substitution and ${expressions}, --set overrides (parameters and
+// dotted keys), the generated controller config and scene, and errors naming the key.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "ciid/common/config_error.hpp"
+#include "ciid/scenario/scenario.hpp"
+#include "test_paths.hpp"
+
+namespace {
+
+using namespace ciid;
+
+std::filesystem::path tmp(const std::string& tag) {
+  return std::filesystem::temp_directory_path() / ("ciid_scenario_load_" + tag);
+}
+
+TEST(ScenarioLoad, Expressions) {
+  YAML::Node p = YAML::Load("{a: 2.0, b: 0.5}");
+  EXPECT_DOUBLE_EQ(scenario::evaluate("a + b * 4", p, "f", "k"), 4.0);
+  EXPECT_DOUBLE_EQ(scenario::evaluate("-(a - b) / 3", p, "f", "k"), -0.5);
+  EXPECT_DOUBLE_EQ(scenario::evaluate("pi", p, "f", "k"), M_PI);
+  EXPECT_THROW(scenario::evaluate("a +", p, "f", "k"), ConfigError);
+  EXPECT_THROW(scenario::evaluate("c", p, "f", "k"), ConfigError);
+  EXPECT_THROW(scenario::evaluate("a / 0", p, "f", "k"), ConfigError);
+}
+
+TEST(ScenarioLoad, ParametersReachTheControllerAndTheScene) {
+  const auto dir = tmp("params");
+  const scenario::Scenario sc = scenario::load_scenario(test::config_path("scenarios/franka_sanding.yaml"),
+                                                        {"table_height=0.25", "mu=0.7"}, dir);
+  // The table box: top at the parameter, friction in both generated files.
+  for (const auto& f : {sc.controller_file, sc.scene_file}) {
+    const YAML::Node n = YAML::LoadFile(f.string());
+    const YAML::Node table = n["environment"]["objects"][1];
+    EXPECT_DOUBLE_EQ(table["position"][2].as<double>(), 0.125) << f;
+    EXPECT_DOUBLE_EQ(table["size"][2].as<double>(), 0.25) << f;
+    EXPECT_DOUBLE_EQ(table["mu"].as<double>(), 0.7) << f;
+  }
+  // The initial state: the pad 2 cm above the table by IK.
+  scenario::Harness h(sc);
+  h.tick();
+  EXPECT_NEAR(h.trace().col("frame_z")[0], 0.27, 1e-6);
+  EXPECT_EQ(sc.phases.size(), 10u);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ScenarioLoad, OverridesAndErrorsNameTheKey) {
+  const auto file = test::config_path("scenarios/go2_jumping.yaml");
+  const auto dir = tmp("errors");
+  const scenario::Scenario sc =
+      scenario::load_scenario(file, {"duration=0.5", "metrics.apex_error.max=0.5"}, dir);
+  EXPECT_DOUBLE_EQ(sc.duration, 0.5);
+  auto key_of = [&](const std::vector<std::string>& sets) -> std::string {
+    try {
+      scenario::load_scenario(file, sets, dir);
+    } catch (const ConfigError& e) {
+      return e.key();
+    }
+    return "<none>";
+  };
+  EXPECT_EQ(key_of({"no_such_param=1"}), "no_such_param");
+  EXPECT_EQ(key_of({"metrics.apex_error.maxx=1"}), "metrics.apex_error.maxx");
+  EXPECT_EQ(key_of({"script=[{name: x, tasks: {nope: {weight: 1}}, duration: 1}]"}), "script[0].tasks.nope");
+  EXPECT_EQ(key_of({"script=[{name: x}]"}), "script[0].duration");
+  EXPECT_EQ(key_of({"jump_height=fast"}), "parameters.jump_height");  // read by an expression
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ScenarioLoad, TraceRoundTripsThroughCsv) {
+  scenario::Trace t;
+  const int a = t.add_column("a"), b = t.add_column("b");
+  for (int r = 0; r < 3; ++r) {
+    t.set(a, r * 0.1);
+    t.set(b, -1.0 / (r + 3));
+    t.commit();
+  }
+  const auto path = std::filesystem::temp_directory_path() / "ciid_trace_roundtrip.csv";
+  t.write_csv(path);
+  const scenario::Trace u = scenario::Trace::read_csv(path);
+  ASSERT_EQ(u.rows(), 3u);
+  for (int r = 0; r < 3; ++r) EXPECT_NEAR(u.col("b")[static_cast<std::size_t>(r)], -1.0 / (r + 3), 1e-10);
+  std::filesystem::remove(path);
+}
+
+}  // namespace
