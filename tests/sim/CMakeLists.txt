@@ -8,6 +8,12 @@ set_tests_properties(ciid_sim_offline_ball_drop PROPERTIES PASS_REGULAR_EXPRESSI
 add_test(NAME ciid_sim_rejects_bad_override
          COMMAND ciid-sim --offline --config ${PROJECT_SOURCE_DIR}/configs/scenes/block_on_slope.yaml --set sim.nope.x=1)
 set_tests_properties(ciid_sim_rejects_bad_override PROPERTIES WILL_FAIL TRUE)
+# Faults from the command line: a bad entry is refused with the file and the key (exit code 2).
+add_test(NAME ciid_sim_rejects_bad_fault_override
+         COMMAND ciid-sim --offline --config ${PROJECT_SOURCE_DIR}/configs/scenes/ball_drop.yaml
+                 "--set=faults=[{type: push, target: ball, force: [1, 0, 0]}]")
+set_tests_properties(ciid_sim_rejects_bad_fault_override PROPERTIES
+                     PASS_REGULAR_EXPRESSION "ball_drop.yaml: faults\\[0\\]\\.duration: a push needs a finite duration")
 # MuJoCo is a test-only reference (libmujoco-dev).
 find_package(mujoco REQUIRED)
 ciid_add_test(NAME test_sim_mujoco_crosscheck SOURCES mujoco_crosscheck_test.cpp LIBS ciid::sim mujoco::mujoco)
@@ -27,7 +33,7 @@ target_link_libraries(test_sim_frontend_can PRIVATE ciid_sim_rt ciid::test_commo
 target_compile_definitions(test_sim_frontend_can PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                          CIID_SHARED_DIR="${CIID_SHARED_DIR}")
 add_executable(test_sim_fault_can fault_can_test.cpp)
-target_link_libraries(test_sim_fault_can PRIVATE ciid_sim_rt ciid::daemon ciid::hw ciid::test_common GTest::gtest
+target_link_libraries(test_sim_fault_can PRIVATE ciid_sim_rt ciid::daemon ciid::hw ciid::test_common ciid::alloc_counter GTest::gtest
                                                  GTest::gtest_main ciid::options)
 target_compile_definitions(test_sim_fault_can PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                                       CIID_SHARED_DIR="${CIID_SHARED_DIR}")

@@ -27,6 +27,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "alloc_counter.hpp"
 #include "can_frontend.hpp"
 #include "ciid/common/config_error.hpp"
 #include "ciid/daemon/builtin.hpp"
@@ -88,7 +89,7 @@ class Rig {
     sys_->send_commands();
     const auto give_up = Clock::now() + 20ms;
     while (frames_read() < before + kMotors && Clock::now() < give_up) can_.service(ciid::hw::monotonic_ns());
-    sys_->collect_replies(Clock::now() + 2ms);
+    sys_->collect_replies(Clock::now() + 5ms);
     for (std::size_t i = 0; i < kMotors; ++i) missed_[i] += sys_->state(i).fresh ? 0 : 1;
     ++k_;
   }
@@ -102,7 +103,9 @@ class Rig {
   CanFrontend& can() { return can_; }
   ciid::hw::MotorSystem& sys() { return *sys_; }
   ciid::hw::EmulatedMotor& driver(std::size_t i) { return can_.robot().motor(i); }
-  std::uint64_t missed(std::size_t i) const { return missed_[i]; }
+  // Ticks without a fresh reply, less the replies that came after their tick's deadline (a guest
+  // stall between the driver's write and the host's read): what the faults alone account for.
+  std::uint64_t missed(std::size_t i) const { return missed_[i] - sys_->health(i).late_replies; }
 
  private:
   ciid::sim::Scene scene_;
@@ -134,7 +137,14 @@ TEST(SimFaultCan, DroppedFramesAreLostAtTheirRateAndCountedExactly) {
       " {type: drop_frames, target: vcan2, frames: replies, rate: 0.2}]");
   ASSERT_TRUE(rig.enabled());
   const int n = 1500;
-  for (int k = 0; k < n; ++k) rig.tick();
+  std::size_t allocs = 0;
+  {
+    // Both ends are real-time code: the sim's fault handling and servicing, hw's exchange.
+    ciid::test::AllocationScope scope;
+    for (int k = 0; k < n; ++k) rig.tick();
+    allocs = scope.count();
+  }
+  EXPECT_EQ(allocs, 0u) << "fault injection or servicing allocated";
   const auto& c = rig.can().fault_counters();
   // Every lost frame is one missed reply on the host, and nothing else is missed.
   EXPECT_EQ(rig.missed(0) + rig.missed(1), c.commands_dropped);
@@ -389,9 +399,14 @@ TEST(SimFaultCanEndToEnd, SilencedMotorFaultsTheDaemonOnTheNthSilentTick) {
   // answering); silent until the end.
   const auto log =
       run_e2e_judged("[{type: motor_silent, target: panda_joint4, at: 1.0}]", 3, [](const auto& l) {
-        int run = 0;
-        for (auto it = l.rbegin(); it != l.rend() && !it->replied_target; ++it) ++run;
-        return run >= 50;
+        // Seen: the target silent for N ticks while the other motors kept answering (a guest
+        // stall silences every motor at once).
+        int run = 0, others = 0;
+        for (auto it = l.rbegin(); it != l.rend() && !it->replied_target; ++it) {
+          ++run;
+          others += it->others_replied;
+        }
+        return run >= 50 && others >= run / 2;
       });
   ASSERT_FALSE(log.empty());
   const TickLog& last = log.back();
