@@ -10,5 +10,6 @@ foreach(lib ciid::transport ciid::hw ciid::scenario)
   endif()
 endforeach()
 target_link_libraries(ciid PRIVATE ${CIID_CLI_LIBS} ciid::options)
-target_compile_definitions(ciid PRIVATE CIID_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(ciid PRIVATE CIID_VERSION="${PROJECT_VERSION}"
+                                    CIID_SOURCE_DIR_DEFAULT="${PROJECT_SOURCE_DIR}")
 install(TARGETS ciid RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

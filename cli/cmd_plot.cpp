@@ -25,6 +25,9 @@ std::filesystem::path data_root() {
     candidates.push_back(exe.parent_path() / ".." / "share" / "ciid");
   }
   candidates.push_back(fs::current_path());
+#ifdef CIID_SOURCE_DIR_DEFAULT
+  candidates.emplace_back(CIID_SOURCE_DIR_DEFAULT);  // the source tree this binary was built from
+#endif
   for (const fs::path& c : candidates)
     if (fs::is_directory(c / "configs" / "scenarios")) return fs::weakly_canonical(c);
   return {};

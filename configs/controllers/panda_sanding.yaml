@@ -15,7 +15,7 @@ regularization:
   torques: 1.0e-10        # weight on torque impulses (toward zero)
   # Weight on contact impulses: above the torque weight, so with the pad at rest the controller
   # does not lean on friction to save torque (tangential impulses stay inside the cone: stick).
-  contacts: 1.0e-8
+  contacts: 1.0e-6
 solver:
   # Small initial penalties with a strong mode profile: measured to converge on these problems
   # (Go2 standing: 116 iterations; the qpcc defaults stop at max_iter).

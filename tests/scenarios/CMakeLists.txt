@@ -15,3 +15,4 @@ set_tests_properties(ciid_scenario_cli_missed_bound_exits_1 PROPERTIES WILL_FAIL
 add_test(NAME ciid_scenario_cli_bad_key_exits_2
          COMMAND ciid scenario panda_free_space --no-plot --set nosuchkey=1 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_bad)
 set_tests_properties(ciid_scenario_cli_bad_key_exits_2 PROPERTIES PASS_REGULAR_EXPRESSION "nosuchkey")
+ciid_add_test(NAME test_scenario_push SOURCES push_test.cpp LIBS ciid::scenario TIMEOUT 300)

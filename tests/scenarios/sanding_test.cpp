@@ -1,6 +1,6 @@
 // Franka sanding in closed loop (in-process lockstep): the shipped scenario within every bound,
 // bit-identical across two runs, the pad's path as scripted, and a variation (another force
-// target) within the same bounds.
+// target, a lower table, a lower friction) within the same bounds; Panda free-space tracking.
 #include "scenario_test_util.hpp"
 
 namespace {
@@ -25,9 +25,41 @@ TEST(ScenarioSanding, WithinBoundsDeterministicAndOnThePath) {
 }
 
 TEST(ScenarioSanding, AnotherForceTargetWithinBounds) {
-  const auto r = run_scenario("franka_sanding", {"force=15"}, "sand_force");
+  const auto r = run_scenario("franka_sanding", {"force=30"}, "sand_force");
   ciid::test::expect_within_bounds(r.summary);
-  EXPECT_NEAR(r.trace.col("sim_fn").back(), 15.0, 0.15);
+  EXPECT_NEAR(r.trace.col("sim_fn").back(), 30.0, 0.3);
+}
+
+TEST(ScenarioSanding, LowerTableWithinBounds) {
+  const auto r = run_scenario("franka_sanding", {"table_height=0.25"}, "sand_table");
+  ciid::test::expect_within_bounds(r.summary);
+  EXPECT_NEAR(r.trace.col("frame_z").back(), 0.25, 1e-3);
+}
+
+TEST(ScenarioSanding, LowerFrictionWithinBounds) {
+  const auto r = run_scenario("franka_sanding", {"mu=0.3"}, "sand_mu");
+  ciid::test::expect_within_bounds(r.summary);
+  // Sliding at 5 cm/s the simulator's friction is on the cone: |f_T| = mu f_N (1%).
+  const auto& ph = r.trace.col("phase");
+  const auto& fn = r.trace.col("sim_fn");
+  const auto& ft = r.trace.col("sim_ft");
+  int checked = 0;
+  for (std::size_t k = 0; k < ph.size(); ++k)
+    if (ph[k] == 5 && k % 50 == 0) {  // slide_x
+      EXPECT_NEAR(ft[k], 0.3 * fn[k], 0.01 * fn[k]) << k;
+      ++checked;
+    }
+  EXPECT_GT(checked, 20);
+}
+
+TEST(ScenarioFreeSpace, PandaTracksTheSquareWithoutContact) {
+  const auto r = run_scenario("panda_free_space", {}, "free");
+  ciid::test::expect_within_bounds(r.summary);
+  // The square closes: back at the start.
+  const auto& fx = r.trace.col("frame_x");
+  const auto& fz = r.trace.col("frame_z");
+  EXPECT_NEAR(fx.back(), fx.front(), 1e-4);
+  EXPECT_NEAR(fz.back(), fz.front(), 1e-4);
 }
 
 }  // namespace
