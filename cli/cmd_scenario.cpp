@@ -9,8 +9,9 @@
 //                         deterministic, as fast as the solver allows.
 //   in-process realtime   the same, paced at the controller's period on CLOCK_MONOTONIC deadlines;
 //                         ticks that finish late are counted as overruns.
-// The lockstep between the ciidd and ciid-sim processes is not available yet: --lockstep runs the
-// in-process harness and says so.
+// ciidd and ciid-sim have a process lockstep (docs/daemon.md) but this command does not drive it
+// yet (see docs/scenarios.md): --lockstep runs the in-process harness and says so, in the summary's
+// "note" too.
 #include <time.h>
 
 #include <cstdio>
@@ -86,12 +87,15 @@ void run(const Options& o) {
   } else {
     h.run();
   }
-  if (o.lockstep && !o.quiet)
-    std::cerr << "ciid scenario: the ciidd/ciid-sim process lockstep is not available in this build; ran the "
-                 "in-process harness (controller and simulator libraries, same lockstep semantics)\n";
+  const char* kNote =
+      "in-process: the controller library (ciid::control) and the simulator library (ciid::sim) in one "
+      "process, not the ciidd and ciid-sim processes. ciid scenario does not drive their lockstep yet: task "
+      "targets over DDS are not tied to a lockstep tick, and ciid-sim publishes no contact forces";
+  if (o.lockstep && !o.quiet) std::cerr << "ciid scenario: --lockstep ran " << kNote << "\n";
   h.trace().write_csv(out / "trace.csv");
   nlohmann::json summary = scenario::summarize(sc, h.trace(), mode);
   summary["wall_time_s"] = h.wall_time_s();
+  summary["note"] = kNote;
   summary["outputs"] = {{"trace", (out / "trace.csv").string()},
                         {"controller_config", sc.controller_file.string()},
                         {"scene", sc.scene_file.string()}};
