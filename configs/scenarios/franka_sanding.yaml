@@ -104,3 +104,7 @@ metrics:
   joint_limit_violation: {kind: max_of, column: limit_violation, max: 0.01, unit: rad}
   failures:             {max: 0}
   max_penetration:      {max: 0.002, unit: m}
+  # Reported, not bounded yet: the largest simulator force while the pad comes down and the force
+  # task takes over. Measured 117 N at touch-down (4 cm/s onto a rigid table) and a 230 N spike on
+  # the engage tick, where the QPCC stops at max_iter (before the solver rewrite).
+  touchdown_force_peak: {kind: max_of, column: sim_fn, phases: [approach, engage, press], unit: N}
