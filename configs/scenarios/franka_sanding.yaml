@@ -4,7 +4,7 @@
 name: franka_sanding
 description: Panda sanding pad pressed on a table with a normal-force target while sliding (6D task)
 plot: sanding
-duration: 7.0
+duration: 8.0
 parameters:
   force: 20.0          # N, normal force target in contact
   mu: 0.4              # table friction (the controller's model and the simulator's)
@@ -52,13 +52,17 @@ script:
     duration: 0.1
     tasks:
       pad_force: {weight: 0.0, force: $touch, ramp: 0.0}
-  - name: approach     # down at 4 cm/s until the controller predicts a contact force
-    duration: 0.2
+  - name: approach     # down at 4 cm/s for 1.3 cm
+    duration: 0.375
+    tasks:
+      pad_z: {velocity: [0.0, 0.0, -0.04], ramp: 0.05}
+  - name: touch        # then at 1 cm/s until the controller predicts a contact force
+    duration: 0.05
     until: contact
     threshold: $touch
     timeout: 2.0
     tasks:
-      pad_z: {velocity: [0.0, 0.0, -0.04], ramp: 0.1}
+      pad_z: {velocity: [0.0, 0.0, -0.01], ramp: 0.05}
   - name: engage       # one tick: height task off, force task on (at the touch force)
     duration: 0.001
     tasks:
@@ -104,7 +108,7 @@ metrics:
   joint_limit_violation: {kind: max_of, column: limit_violation, max: 0.01, unit: rad}
   failures:             {max: 0}
   max_penetration:      {max: 0.002, unit: m}
-  # Reported, not bounded yet: the largest simulator force while the pad comes down and the force
-  # task takes over. Measured 117 N at touch-down (4 cm/s onto a rigid table) and a 230 N spike on
-  # the engage tick, where the QPCC stops at max_iter (before the solver rewrite).
-  touchdown_force_peak: {kind: max_of, column: sim_fn, phases: [approach, engage, press], unit: N}
+  # Reported, not bounded: the largest simulator force while the pad comes down and the force task
+  # takes over (rigid contact: the touch-down at 1 cm/s is one impulsive step, 34 N measured; at
+  # 4 cm/s it was 117 N, and 230 N on the engage tick where the QPCC stopped at max_iter).
+  touchdown_force_peak: {kind: max_of, column: sim_fn, phases: [approach, touch, engage, press], unit: N}

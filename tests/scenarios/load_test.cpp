@@ -42,7 +42,7 @@ TEST(ScenarioLoad, ParametersReachTheControllerAndTheScene) {
   scenario::Harness h(sc);
   h.tick();
   EXPECT_NEAR(h.trace().col("frame_z")[0], 0.27, 1e-6);
-  EXPECT_EQ(sc.phases.size(), 10u);
+  EXPECT_EQ(sc.phases.size(), 11u);
   std::filesystem::remove_all(dir);
 }
 

@@ -1,6 +1,6 @@
 // Franka sanding in closed loop (in-process lockstep): the shipped scenario within every bound,
 // bit-identical across two runs, the pad's path as scripted, and a variation (another force
-// target, a lower table, a lower friction) within the same bounds; Panda free-space tracking.
+// target, a lower table, a higher friction) within the same bounds; Panda free-space tracking.
 #include "scenario_test_util.hpp"
 
 namespace {
@@ -36,8 +36,8 @@ TEST(ScenarioSanding, LowerTableWithinBounds) {
   EXPECT_NEAR(r.trace.col("frame_z").back(), 0.25, 1e-3);
 }
 
-TEST(ScenarioSanding, LowerFrictionWithinBounds) {
-  const auto r = run_scenario("franka_sanding", {"mu=0.3"}, "sand_mu");
+TEST(ScenarioSanding, HigherFrictionWithinBounds) {
+  const auto r = run_scenario("franka_sanding", {"mu=0.6"}, "sand_mu");
   ciid::test::expect_within_bounds(r.summary);
   // Sliding at 5 cm/s the simulator's friction is on the cone: |f_T| = mu f_N (1%).
   const auto& ph = r.trace.col("phase");
@@ -45,8 +45,8 @@ TEST(ScenarioSanding, LowerFrictionWithinBounds) {
   const auto& ft = r.trace.col("sim_ft");
   int checked = 0;
   for (std::size_t k = 0; k < ph.size(); ++k)
-    if (ph[k] == 5 && k % 50 == 0) {  // slide_x
-      EXPECT_NEAR(ft[k], 0.3 * fn[k], 0.01 * fn[k]) << k;
+    if (ph[k] == 6 && k % 50 == 0) {  // slide_x
+      EXPECT_NEAR(ft[k], 0.6 * fn[k], 0.01 * fn[k]) << k;
       ++checked;
     }
   EXPECT_GT(checked, 20);
