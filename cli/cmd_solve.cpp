@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <limits>
@@ -22,6 +23,7 @@ using nlohmann::json;
 namespace qp = ciid::qpcc;
 
 constexpr double kUnbounded = 1e30;
+constexpr long long kMaxSize = 1000;
 
 struct Reader {
   std::string file;
@@ -41,6 +43,10 @@ struct Reader {
     const json& v = need(key);
     if (!v.is_number_integer() || v.get<long long>() < 0)
       throw ConfigError(file, key, "expected a non-negative integer");
+    // With no task rows and no contacts a file can declare any na without holding na numbers; the
+    // workspace is (na + 3nc)² and would exhaust memory. Real robots are far below this cap.
+    if (v.get<long long>() > kMaxSize)
+      throw ConfigError(file, key, "too large (at most " + std::to_string(kMaxSize) + ")");
     return static_cast<Eigen::Index>(v.get<long long>());
   }
   Eigen::VectorXd vector(const std::string& key, Eigen::Index n) const {
@@ -72,17 +78,30 @@ struct Reader {
 };
 
 qp::Problem read_problem(const std::string& path) {
+  if (std::filesystem::is_directory(path)) throw ConfigError(path, "", "is a directory, not a problem file");
   std::ifstream in(path);
   if (!in) throw ConfigError(path, "", "cannot open file");
   json root;
+  // The parser knows no key when it fails; the last key it read points the user to the spot.
+  std::string last_key;
+  const json::parser_callback_t track = [&last_key](int depth, json::parse_event_t event, json& parsed) {
+    if (depth == 1 && event == json::parse_event_t::key) last_key = parsed.get<std::string>();
+    return true;
+  };
   try {
-    root = json::parse(in);
-  } catch (const json::parse_error& e) {
-    throw ConfigError(path, "", std::string("not valid JSON: ") + e.what());
+    root = json::parse(in, track);
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for e.g. 1e400
+    throw ConfigError(path, "",
+                      "not valid JSON" +
+                          (last_key.empty() ? std::string() : " (at or after key '" + last_key + "')") +
+                          ": " + e.what());
   }
   if (!root.is_object()) throw ConfigError(path, "", "expected a JSON object");
   const Reader rd{path, root};
   const Eigen::Index na = rd.size("na"), nc = rd.size("nc"), n3 = 3 * nc;
+  // ciid::qpcc::solve reads an empty matrix's maximum (undefined, it crashed) when nc = 0.
+  if (nc == 0)
+    throw ConfigError(path, "nc", "must be >= 1 (a problem without contacts is not supported yet)");
   const Eigen::MatrixXd A = rd.matrix("A", -1, na);
   const Eigen::Index m = A.rows();
   qp::Problem p(qp::Dims{na, nc, m});
@@ -95,7 +114,7 @@ qp::Problem read_problem(const std::string& path) {
   p.mu = rd.vector("mu", nc);
   for (Eigen::Index i = 0; i < nc; ++i)
     if (p.mu[i] < 0) throw ConfigError(path, "mu[" + std::to_string(i) + "]", "friction must be >= 0");
-  if ((p.D - p.D.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1 + p.D.cwiseAbs().maxCoeff()))
+  if (n3 > 0 && (p.D - p.D.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1 + p.D.cwiseAbs().maxCoeff()))
     throw ConfigError(path, "D", "must be symmetric");
   const auto optional = [&](const char* key, Eigen::VectorXd& dst, Eigen::Index n) {
     if (root.contains(key)) dst = rd.vector(key, n);
@@ -130,6 +149,7 @@ qp::Problem read_problem(const std::string& path) {
 
 qp::Settings read_settings(const std::string& path) {
   qp::Settings s;
+  if (std::filesystem::is_directory(path)) throw ConfigError(path, "", "is a directory, not a settings file");
   YAML::Node root;
   try {
     root = YAML::LoadFile(path);
@@ -141,6 +161,7 @@ qp::Settings read_settings(const std::string& path) {
   if (root.IsNull()) return s;
   if (!root.IsMap()) throw ConfigError(path, "", "expected a mapping of setting: value");
   for (const auto& kv : root) {
+    if (!kv.first.IsScalar()) throw ConfigError(path, "", "setting names must be plain words");
     const std::string key = kv.first.as<std::string>();
     const YAML::Node& v = kv.second;
     const auto num = [&](double& dst) {

@@ -1,3 +1,10 @@
 ciid_add_test(NAME test_qpcc_projection SOURCES projection_test.cpp LIBS ciid::solver)
 ciid_add_test(NAME test_qpcc_global SOURCES global_test.cpp LIBS ciid::solver)
 ciid_add_test(NAME test_qpcc_solver SOURCES solver_test.cpp LIBS ciid::solver ALLOC_COUNTER)
+
+# `ciid solve` end to end (runs the built client).
+if(TARGET ciid)
+  ciid_add_test(NAME test_qpcc_cli SOURCES cli_solve_test.cpp LIBS nlohmann_json::nlohmann_json Eigen3::Eigen)
+  add_dependencies(test_qpcc_cli ciid)
+  target_compile_definitions(test_qpcc_cli PRIVATE CIID_CLI_PATH="$<TARGET_FILE:ciid>")
+endif()
