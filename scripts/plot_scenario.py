@@ -161,7 +161,8 @@ def generic(cols, title):
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, alpha=0.4)
     axes[1].plot(t, cols["ctrl_fn"], label="controller (predicted)")
-    axes[1].plot(t, cols["sim_fn"], label="simulator", alpha=0.8)
+    if "sim_fn" in cols:  # a process-mode trace (the daemon's) has no simulator forces
+        axes[1].plot(t, cols["sim_fn"], label="simulator", alpha=0.8)
     axes[1].set_ylabel("normal force sum [N]")
     axes[1].legend(loc="best", fontsize="small")
     axes[1].grid(True, alpha=0.4)

@@ -19,6 +19,10 @@ controller:
   set:
     solver: {max_iter: 2000, eps_abs: 1.0e-10, eps_rel: 1.0e-10}
 
+# For --processes: the ciidd lockstep config (its controller file is replaced by this scenario's).
+daemon:
+  file: ../daemon/go2_qpcc_lockstep.yaml
+
 scene:
   robot:
     urdf: ../robots/go2/go2.urdf

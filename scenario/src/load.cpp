@@ -396,7 +396,7 @@ Scenario load_scenario(const fs::path& file, const std::vector<std::string>& ove
   if (!root.IsMap()) throw ConfigError(f, "", "a scenario is a YAML map");
   check_keys(root, f, "",
              {"name", "description", "plot", "duration", "parameters", "environment", "controller", "scene",
-              "initial", "track_frame", "script", "metrics", "overrun_us"});
+              "initial", "track_frame", "script", "metrics", "overrun_us", "daemon"});
   for (const std::string& o : overrides) {
     const auto eq = o.find('=');
     if (eq == std::string::npos || eq == 0) throw ConfigError(f, o, "--set expects key=value");
@@ -417,6 +417,11 @@ Scenario load_scenario(const fs::path& file, const std::vector<std::string>& ove
   if (!(sc.duration > 0.0)) throw ConfigError(f, "duration", "must be > 0");
   sc.track_frame = root["track_frame"] ? root["track_frame"].as<std::string>() : "";
   if (root["overrun_us"]) sc.overrun_us = num(root["overrun_us"], f, "overrun_us");
+  if (const YAML::Node dn = root["daemon"]) {
+    check_keys(dn, f, "daemon", {"file"});
+    if (!dn["file"]) throw ConfigError(f, "daemon.file", "missing");
+    sc.daemon_template = absolute_from(sc.file, dn["file"].as<std::string>());
+  }
   fs::create_directories(work_dir);
 
   // ---- controller config: the file, its `set:` overrides, the scenario's environment ----

@@ -98,6 +98,11 @@ nlohmann::json stats(const std::vector<double>& x) {
 
 constexpr double kNoForce = 1e-3;  // N: a simulator contact force below this is no contact
 
+// A metric needs a trace column the run did not record (process mode: no simulator forces).
+struct MissingColumn {
+  std::string name;
+};
+
 struct Ctx {
   const Scenario& sc;
   const Trace& tr;
@@ -105,6 +110,7 @@ struct Ctx {
   std::string file;
   std::size_t n;
   double dt;
+  bool allow_missing;
   [[noreturn]] void fail(const std::string& why) const { throw ConfigError(file, "metrics." + m.name, why); }
   std::string str(const char* key) const {
     if (!m.params[key]) fail(std::string("needs '") + key + "'");
@@ -112,7 +118,10 @@ struct Ctx {
   }
   double num(const char* key, double dflt) const { return m.params[key] ? m.params[key].as<double>() : dflt; }
   const std::vector<double>& col(const std::string& name) const {
-    if (tr.column(name) < 0) fail("the trace has no column '" + name + "'");
+    if (tr.column(name) < 0) {
+      if (allow_missing) throw MissingColumn{name};
+      fail("the trace has no column '" + name + "'");
+    }
     return tr.col(name);
   }
   // Ticks in the metric's phases (all if none listed), minus the first `skip` s of each phase.
@@ -167,17 +176,17 @@ double compute(const Ctx& c) {
   const std::string& k = c.m.kind;
   const Trace& tr = c.tr;
   const std::vector<bool> sel = c.selected();
-  const std::vector<double>& sim_fn = tr.col("sim_fn");
-  auto in_contact = [&](std::size_t r) { return sim_fn[r] > kNoForce; };
+  auto in_contact = [&](std::size_t r) { return c.col("sim_fn")[r] > kNoForce; };
+  auto sim_fn_at = [&](std::size_t r) { return c.col("sim_fn")[r]; };
   if (k == "force_error_rms" || k == "force_error_max" || k == "force_prediction_rms" ||
       k == "force_prediction_max") {
     const bool pred = k.rfind("force_prediction", 0) == 0;
-    const std::vector<double>& ref = pred ? tr.col("ctrl_fn") : c.col("tgt_" + c.str("task") + "_f");
+    const std::vector<double>& ref = pred ? c.col("ctrl_fn") : c.col("tgt_" + c.str("task") + "_f");
     double sq = 0.0, mx = 0.0;
     std::size_t cnt = 0;
     for (std::size_t r = 0; r < c.n; ++r) {
       if (!sel[r] || !in_contact(r)) continue;
-      const double e = std::abs(sim_fn[r] - ref[r]);
+      const double e = std::abs(sim_fn_at(r) - ref[r]);
       sq += e * e;
       mx = std::max(mx, e);
       ++cnt;
@@ -187,8 +196,8 @@ double compute(const Ctx& c) {
   }
   if (k == "mode_fraction") {
     const std::string mode = c.str("mode");
-    const std::vector<double>& st = tr.col("n_stick");
-    const std::vector<double>& sl = tr.col("n_slide");
+    const std::vector<double>& st = c.col("n_stick");
+    const std::vector<double>& sl = c.col("n_slide");
     std::size_t cnt = 0, good = 0;
     for (std::size_t r = 0; r < c.n; ++r) {
       if (!sel[r] || !in_contact(r)) continue;
@@ -239,6 +248,14 @@ double compute(const Ctx& c) {
     if (!c.m.params["target"]) c.fail("needs 'target' (m, above the starting height)");
     return std::abs(mx - c.num("target", 0.0));
   }
+  if (k == "max_of") {  // max of a column over the selected ticks
+    const std::vector<double>& x = c.col(c.str("column"));
+    double mx = -std::numeric_limits<double>::infinity();
+    for (std::size_t r = 0; r < c.n; ++r)
+      if (sel[r]) mx = std::max(mx, std::abs(x[r]));
+    return mx;
+  }
+  c.col("sim_fn");  // the remaining kinds need the simulator's forces
   const auto [fb, fe] = flight(tr);
   if (k == "flight_time") return static_cast<double>(fe - fb) * c.dt;
   if (k == "contacts_broken_by_controller") {
@@ -273,19 +290,12 @@ double compute(const Ctx& c) {
     for (std::size_t r = fe; r < c.n && r < fe + w; ++r) mx = std::max(mx, e[r]);
     return mx;
   }
-  if (k == "max_of") {  // max of a column over the selected ticks
-    const std::vector<double>& x = c.col(c.str("column"));
-    double mx = -std::numeric_limits<double>::infinity();
-    for (std::size_t r = 0; r < c.n; ++r)
-      if (sel[r]) mx = std::max(mx, std::abs(x[r]));
-    return mx;
-  }
   c.fail("unknown metric kind '" + k + "'");
 }
 
 }  // namespace
 
-nlohmann::json summarize(const Scenario& sc, const Trace& tr, const std::string& mode) {
+nlohmann::json summarize(const Scenario& sc, const Trace& tr, const std::string& mode, bool allow_missing) {
   nlohmann::json j;
   j["scenario"] = sc.name;
   j["file"] = sc.file.string();
@@ -316,10 +326,13 @@ nlohmann::json summarize(const Scenario& sc, const Trace& tr, const std::string&
     ++solver_status[qpcc::to_string(static_cast<qpcc::Status>(static_cast<int>(ss[r])))];
     failures += s == control::StepStatus::kInvalidInput || s == control::StepStatus::kNumericalFailure;
     overruns += tr.col("step_us")[r] > sc.overrun_us;
-    sim_not_converged += tr.col("sim_status")[r] == static_cast<double>(sim::StepStatus::kSolverNotConverged);
+    if (tr.column("sim_status") >= 0)
+      sim_not_converged +=
+          tr.col("sim_status")[r] == static_cast<double>(sim::StepStatus::kSolverNotConverged);
   }
   double max_pen = 0.0;
-  for (double p : tr.col("sim_penetration")) max_pen = std::max(max_pen, p);
+  if (tr.column("sim_penetration") >= 0)
+    for (double p : tr.col("sim_penetration")) max_pen = std::max(max_pen, p);
   nlohmann::json solver;
   solver["status"] = status;
   solver["solver_status"] = solver_status;
@@ -341,12 +354,22 @@ nlohmann::json summarize(const Scenario& sc, const Trace& tr, const std::string&
 
   bool passed = true;
   nlohmann::json metrics = nlohmann::json::object();
+  std::vector<std::string> unavailable;
   for (const MetricSpec& m : sc.metrics) {
     double v = 0.0;
-    if (auto it = scalars.find(m.kind); it != scalars.end())
-      v = it->second;
-    else
-      v = compute(Ctx{sc, tr, m, sc.file.string(), n, dt});
+    const bool sim_only = m.kind == "max_penetration" && tr.column("sim_penetration") < 0;
+    try {
+      if (sim_only) throw MissingColumn{"sim_penetration"};
+      if (auto it = scalars.find(m.kind); it != scalars.end())
+        v = it->second;
+      else
+        v = compute(Ctx{sc, tr, m, sc.file.string(), n, dt, allow_missing});
+    } catch (const MissingColumn& miss) {
+      // Not measurable in this run (e.g. simulator forces in process mode): listed, not passed.
+      metrics[m.name] = {{"value", "unavailable"}, {"ok", nullptr}, {"missing_column", miss.name}};
+      unavailable.push_back(m.name);
+      continue;
+    }
     bool ok = std::isfinite(v) || (!m.max && !m.min);
     if (m.max && !(v <= *m.max)) ok = false;
     if (m.min && !(v >= *m.min)) ok = false;
@@ -358,6 +381,7 @@ nlohmann::json summarize(const Scenario& sc, const Trace& tr, const std::string&
     passed = passed && ok;
   }
   j["metrics"] = metrics;
+  if (!unavailable.empty()) j["unavailable_metrics"] = unavailable;
   j["passed"] = passed;
   return j;
 }

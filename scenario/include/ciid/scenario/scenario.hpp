@@ -80,7 +80,8 @@ struct Scenario {
   std::string track_frame;                // frame recorded in the trace ("" = none)
   std::vector<Phase> phases;
   std::vector<MetricSpec> metrics;
-  double overrun_us = 1000.0;  // controller step time counted as an overrun
+  double overrun_us = 1000.0;             // controller step time counted as an overrun
+  std::filesystem::path daemon_template;  // `daemon.file`: ciidd lockstep config for process mode
 };
 
 // Loads a scenario: applies `overrides` ("key=value": a parameter name, else a dotted path into the
@@ -171,7 +172,10 @@ class Harness {
 // ---- metrics --------------------------------------------------------------------------------
 
 // Computes every metric of the scenario on the trace and the solver statistics; "passed" is true
-// when each bounded metric is within its bound. `mode` labels how the run was made.
-nlohmann::json summarize(const Scenario& scenario, const Trace& trace, const std::string& mode);
+// when each bounded metric is within its bound. `mode` labels how the run was made. With
+// allow_missing, a metric whose trace column is absent (a process-mode trace has no simulator
+// forces) is reported "unavailable" (ok: null) instead of being a configuration error.
+nlohmann::json summarize(const Scenario& scenario, const Trace& trace, const std::string& mode,
+                         bool allow_missing = false);
 
 }  // namespace ciid::scenario
