@@ -285,7 +285,8 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   d["lockstep"]["enabled"] = true;
   d["lockstep"]["trace_readers"] = 1;
   d["lockstep"]["activate_at_tick"] = 0;
-  const int domain = 100 + static_cast<int>(getpid() % 100);
+  // 220..231: clear of the integration tests' 100..219 (DDS domain ids end at 232).
+  const int domain = 220 + static_cast<int>(getpid() % 12);
   d["dds"]["domain"] = domain;
   std::vector<std::string> joints;
   for (const auto& mo : d["motors"]) joints.push_back(mo["joint"].as<std::string>());
