@@ -108,12 +108,12 @@ int run(const DaemonConfig& cfg) {
     }
     case IoMode::kCan:
 #if CIID_DAEMON_HAVE_CAN && CIID_DAEMON_HAVE_DDS
-      if (cfg.lockstep.enabled)
-        throw ciid::ConfigError(cfg.file.string(), "lockstep.enabled",
-                                "lockstep over CAN is not implemented yet (io.mode dds only)");
+    {
       // Motors on CAN; base state, targets, mode requests, trace and diagnostics over DDS.
-      io = std::make_unique<CanDdsIo>(std::make_unique<CanIo>(cfg), make_dds());
-      break;
+      auto can = std::make_unique<CanIo>(cfg);
+      if (cfg.lockstep.enabled) can->set_lockstep(100'000'000);
+      io = std::make_unique<CanDdsIo>(std::move(can), make_dds());
+    } break;
 #else
       throw ciid::ConfigError(cfg.file.string(), "io.mode", "can: this build has no CAN drivers or no DDS");
 #endif

@@ -114,8 +114,11 @@ namespace {
 // written before the daemon's reader matched is gone (volatile), and the daemon skips repeats.
 constexpr std::int64_t kResendNs = 100'000'000;
 
+// can: the motors on CAN. The DDS command is then only the daemon's tick marker: the drivers
+// answer the frames while the simulator waits for it and hold the torque it steps with, and the
+// replies carry the state of the tick the command was computed on (as a real driver's reply).
 RealtimeReport run_lockstep(const RealtimeOptions& opt, const Scene& scene, Simulator& sim, DdsFrontend& dds,
-                            const std::atomic<bool>& stop) {
+                            CanFrontend* can, std::int64_t can_poll_ns, const std::atomic<bool>& stop) {
   const dynamics::Model& model = *scene.model;
   const int nj = model.nv - model.joint_v_offset();
   Eigen::VectorXd tau = Eigen::VectorXd::Zero(nj);
@@ -131,20 +134,35 @@ RealtimeReport run_lockstep(const RealtimeOptions& opt, const Scene& scene, Simu
   std::uint64_t tick = 0;
   dds.publish(sim.q(), sim.v(), sim.applied_torque(), t0, tick);
   std::int64_t waiting_since = now_ns();
+  std::int64_t next_resend = waiting_since + kResendNs;
+  // The emulated drivers run on the lockstep clock (1 s + tick x 1 ms, the daemon's): their CAN
+  // timeout counts simulated time, so a slow tick (a loaded machine, the QEMU guest) is not a
+  // lost command, and what they do is the same every run.
+  auto driver_clock = [&tick] { return 1'000'000'000 + static_cast<std::int64_t>(tick) * 1'000'000; };
   while (!stop.load(std::memory_order_relaxed) && tick < max_ticks) {
-    if (!dds.wait_command(tick, now_ns() + kResendNs, stop)) {
+    // With CAN the wait is cut into poll intervals, the drivers answering in between.
+    std::int64_t now = now_ns();
+    if (can) can->service(driver_clock());
+    const std::int64_t wait_until = can ? std::min(next_resend, now + can_poll_ns) : next_resend;
+    if (!dds.wait_command(tick, wait_until, stop)) {
       if (stop.load(std::memory_order_relaxed)) break;
-      const std::int64_t now = now_ns();
+      now = now_ns();
+      if (now < next_resend) continue;
       if (give_up_ns > 0 && now - waiting_since > give_up_ns) {
         r.lockstep_gave_up = true;
         break;
       }
       dds.publish(sim.q(), sim.v(), sim.applied_torque(), now, tick);
       ++r.state_resends;
+      next_resend = now + kResendNs;
       continue;
     }
+    if (can) can->service(driver_clock());  // frames sent just before the marker
     for (std::int64_t s = 0; s < steps_per_tick; ++s) {
-      dds.lockstep_torque(sim.q(), sim.v(), tau);
+      if (can)
+        can->torque(driver_clock(), tau);
+      else
+        dds.lockstep_torque(sim.q(), sim.v(), tau);
       sim.set_torque(tau);
       if (sim.step() == StepStatus::kFailed) ++r.steps_failed;
       ++r.steps;
@@ -153,8 +171,13 @@ RealtimeReport run_lockstep(const RealtimeOptions& opt, const Scene& scene, Simu
     // The scene's fault schedule on sim time, as in real time (a frozen state stream makes the
     // daemon's bounded wait expire: each such tick costs lockstep.timeout_ms of wall time).
     dds.set_stream_faults(stream_faults(scene.faults, sim.time()));
+    if (can) {
+      can->set_state(sim.q(), sim.v());
+      can->update_faults(sim.time());
+    }
     ++tick;
     waiting_since = now_ns();
+    next_resend = waiting_since + kResendNs;
     dds.publish(sim.q(), sim.v(), sim.applied_torque(), waiting_since, tick);
   }
   if (opt.on_loop_exit) opt.on_loop_exit();
@@ -171,11 +194,8 @@ RealtimeReport run_realtime(const RealtimeOptions& opt, const std::atomic<bool>&
   std::unique_ptr<Simulator> sim = make_simulator(scene);
   Interfaces in = parse_interfaces(scene);
   if (opt.lockstep) {
-    if (!in.can_config.empty())
-      throw ConfigError(opt.config, "interfaces.can",
-                        "lockstep over CAN is not implemented (use DDS joints)");
-    if (!in.dds || !in.dds_options.joints)
-      throw ConfigError(opt.config, "interfaces.dds", "lockstep needs the DDS joint interface enabled");
+    // The tick marker (MotorCommand.tick) and the state or base state always go over DDS.
+    if (!in.dds) throw ConfigError(opt.config, "interfaces.dds.enabled", "lockstep needs the DDS interface");
     in.dds_options.lockstep = true;
   }
   const dynamics::Model& model = *scene.model;
@@ -197,7 +217,7 @@ RealtimeReport run_realtime(const RealtimeOptions& opt, const std::atomic<bool>&
                          dds && model.floating_base && in.dds_options.base_state, opt.config);
   if (opt.duration && (!(*opt.duration >= 0.0) || !std::isfinite(*opt.duration)))
     throw ConfigError(opt.config, "duration", "must be >= 0");
-  if (opt.lockstep) return run_lockstep(opt, scene, *sim, *dds, stop);
+  if (opt.lockstep) return run_lockstep(opt, scene, *sim, *dds, can.get(), in.can_poll_ns, stop);
 
   const int nj = model.nv - model.joint_v_offset();
   Eigen::VectorXd tau = Eigen::VectorXd::Zero(nj);

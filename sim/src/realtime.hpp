@@ -10,7 +10,10 @@
 // publishes the state of tick 0, then for each tick k waits for the daemon's command of tick k
 // (MotorCommand.tick), applies it for one 1 ms tick of physics and publishes the state of tick
 // k + 1. Deterministic: the same scene and the same commands give the same states bit for bit.
-// DDS joints only (lockstep over CAN is not implemented).
+// With the motors on CAN the command over DDS is only the tick marker; the emulated drivers answer
+// the frames while the simulator waits for it, so their replies carry the state of the tick the
+// command was computed on (the daemon's joint state is one tick older than its base state, as
+// with real drivers).
 #include <atomic>
 #include <cstdint>
 #include <optional>

@@ -196,6 +196,10 @@ TEST(DdsIo, LockstepWaitsForTheStateOfEachTickAndStampsCommandsWithTheirTick) {
   tr::Subscriber<msg::MotorCommand> cmd_sub(sim, co);
   DdsIo io(options(ns, true));
   ASSERT_TRUE(io.wait_for_peers(0, std::chrono::milliseconds(10'000)));
+  // Both directions matched, so a reliable sample written now is delivered (the real simulator
+  // does not need this: it sends the state again every 100 ms until the command comes).
+  ASSERT_TRUE(state_pub.wait_for_matched(1, 10s));
+  ASSERT_TRUE(cmd_sub.wait_for_matched(1, 10s));
   std::atomic<bool> stop{false};
   RobotState s;
   s.resize(kN);
@@ -322,8 +326,9 @@ TEST(DdsIo, CanModeTakesTheBaseFromTheBaseStateTopicAndDropsAStaleOne) {
   b.base().position()[2] = 0.31;
   b.base().orientation()[3] = 1.0;
   b.base().angular_velocity()[0] = 0.2;
-  ASSERT_TRUE(pub.write(b));
+  // Best effort: the writer may match the reader a little after the reader matched it.
   ASSERT_TRUE(eventually([&] {
+    pub.write(b);
     io.read(2, s);
     return s.base_valid;
   }));

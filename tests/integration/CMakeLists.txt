@@ -1,9 +1,21 @@
 # Integration: ciidd + ciid-sim (+ `ciid record`) as separate processes, started and stopped by the
-# test. Lockstep over DDS (shared memory / 127.0.0.1 only), each test on its own DDS domain.
+# test. Lockstep over DDS (shared memory / 127.0.0.1 only), each test on its own DDS domain; and
+# the same with the motors on vcan, run in the QEMU guest through scripts/run-can-tests.sh.
 if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
+  set(CIID_INTEGRATION_PATHS CIIDD_PATH="$<TARGET_FILE:ciidd>" CIID_SIM_PATH="$<TARGET_FILE:ciid-sim>"
+                             CIID_CLI_PATH="$<TARGET_FILE:ciid>")
   ciid_add_test(NAME test_integration_lockstep_dds SOURCES lockstep_dds_test.cpp LIBS ciid::daemon ciid::sim
                 TIMEOUT 900)
-  target_compile_definitions(test_integration_lockstep_dds PRIVATE CIIDD_PATH="$<TARGET_FILE:ciidd>"
-                             CIID_SIM_PATH="$<TARGET_FILE:ciid-sim>" CIID_CLI_PATH="$<TARGET_FILE:ciid>")
+  target_compile_definitions(test_integration_lockstep_dds PRIVATE ${CIID_INTEGRATION_PATHS})
   add_dependencies(test_integration_lockstep_dds ciidd ciid-sim ciid)
+
+  # Needs vcan0..vcan3; by hand: scripts/run-can-tests.sh build/tests/integration/test_integration_lockstep_can
+  # Not in CTest yet: over CAN the two runs are not identical (first difference at tick 26, solver
+  # outer iterations) and the Go2 does not stand (docs/daemon.md, lockstep over CAN).
+  add_executable(test_integration_lockstep_can lockstep_can_test.cpp)
+  target_link_libraries(test_integration_lockstep_can PRIVATE ciid::daemon ciid::sim ciid::test_common GTest::gtest
+                                                              GTest::gtest_main ciid::options)
+  target_compile_definitions(test_integration_lockstep_can PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             CIID_SHARED_DIR="${CIID_SHARED_DIR}" ${CIID_INTEGRATION_PATHS})
+  add_dependencies(test_integration_lockstep_can ciidd ciid-sim ciid)
 endif()

@@ -4,185 +4,25 @@
 // bound, no fall, upright), count zero overruns and zero lockstep timeouts, lose no trace sample,
 // and the two traces must be identical bit for bit except the three wall-clock measurements
 // (solve time, tick duration, wake-up latency).
-#include <gtest/gtest.h>
-
-#include <cmath>
-#include <map>
-#include <sstream>
-
-#include "ciid/daemon/config.hpp"
-#include "ciid/daemon/qpcc_controller.hpp"
-#include "ciid/dynamics/algorithms.hpp"
-#include "process.hpp"
-#include "test_paths.hpp"
+#include "pair.hpp"
 
 using namespace std::chrono_literals;
 using ciid::test::Process;
-
-namespace {
-
-constexpr int kTicks = 10'000;  // 10 s at 1 kHz
-
-// Base height at which the Go2's feet (spheres r = 0.022 m) touch z = 0 in the controller's
-// posture target, so the run starts standing (the daemon activates at tick 0).
-double standing_height() {
-  const auto cfg = ciid::daemon::load_config(ciid::test::config_path("daemon/go2_qpcc.yaml"));
-  const auto ctrl = ciid::daemon::QpccController::from_config(cfg);
-  const ciid::control::Controller& c = ctrl->controller();
-  const ciid::dynamics::Model& m = c.model();
-  Eigen::VectorXd q = ciid::dynamics::neutral_configuration(m);
-  q.tail(c.na()) = ctrl->targets()[static_cast<std::size_t>(c.task_index("posture"))].joints_q;
-  ciid::dynamics::Data d(m);
-  ciid::dynamics::forward_kinematics(m, d, q);
-  ciid::dynamics::update_frame_placements(m, d);
-  return 0.022 - d.oMf[static_cast<std::size_t>(ciid::dynamics::find_frame(m, "FL_foot"))].p.z();
-}
-
-struct Pair {
-  std::string dir, csv;
-  Process sim, daemon, record;
-};
-
-// The documented lockstep command lines (docs/daemon.md "Lockstep").
-Pair start_pair(int domain, double z0) {
-  Pair p;
-  char tmpl[] = "/tmp/ciid-lockstep-XXXXXX";
-  p.dir = mkdtemp(tmpl);
-  p.csv = p.dir + "/trace.csv";
-  const std::vector<std::pair<std::string, std::string>> env{{"CIID_DDS_DOMAIN", std::to_string(domain)}};
-  std::ostringstream z;
-  z.precision(17);
-  z << z0;
-  p.sim = ciid::test::spawn(
-      CIID_SIM_PATH,
-      {"--config", ciid::test::config_path("scenes/go2_drop.yaml").string(), "--set", "control.mode=zero",
-       "--set", "robot.initial.position=[0, 0, " + z.str() + "]", "--lockstep", "--lockstep-timeout", "120"},
-      env, p.dir + "/sim.log");
-  p.daemon = ciid::test::spawn(
-      CIIDD_PATH,
-      {"--config", ciid::test::config_path("daemon/go2_qpcc_lockstep.yaml").string(), "--set",
-       "dds.domain=" + std::to_string(domain), "--set", "safety.damping_time_s=0.5"},
-      env, p.dir + "/ciidd.log");
-  p.record = ciid::test::spawn(CIID_CLI_PATH, {"record", "--duration", "10", "--out", p.csv}, env,
-                               p.dir + "/record.log");
-  return p;
-}
-
-// Waits for the recording, then stops the daemon (SIGTERM: damping, exit 0) and the simulator.
-void stop_pair(Pair& p) {
-  ciid::test::wait_exit(p.record, 900s);
-  ciid::test::terminate(p.daemon);
-  ciid::test::wait_exit(p.daemon, 60s);
-  ciid::test::terminate(p.sim);
-  ciid::test::wait_exit(p.sim, 30s);
-}
-
-struct Csv {
-  std::vector<std::string> header;
-  std::vector<std::vector<std::string>> rows;
-  int col(const std::string& name) const {
-    for (std::size_t i = 0; i < header.size(); ++i)
-      if (header[i] == name) return static_cast<int>(i);
-    return -1;
-  }
-  double num(std::size_t row, int c) const {
-    const std::string& s = rows[row][static_cast<std::size_t>(c)];
-    return s.empty() ? std::nan("") : std::stod(s);
-  }
-};
-
-Csv read_csv(const std::string& path) {
-  Csv c;
-  std::istringstream in(ciid::test::read_file(path));
-  std::string line;
-  auto split = [](const std::string& l) {
-    std::vector<std::string> out;
-    std::string cell;
-    std::istringstream ls(l);
-    while (std::getline(ls, cell, ',')) out.push_back(cell);
-    if (!l.empty() && l.back() == ',') out.emplace_back();
-    return out;
-  };
-  if (std::getline(in, line)) c.header = split(line);
-  while (std::getline(in, line))
-    if (!line.empty()) c.rows.push_back(split(line));
-  return c;
-}
-
-// Everything one run must show on its own.
-void check_run(const Pair& p, const Csv& t) {
-  SCOPED_TRACE(p.dir);
-  const std::string dlog = ciid::test::read_file(p.dir + "/ciidd.log");
-  const std::string slog = ciid::test::read_file(p.dir + "/sim.log");
-  const std::string rlog = ciid::test::read_file(p.dir + "/record.log");
-  EXPECT_EQ(p.record.status, 0) << rlog;
-  EXPECT_EQ(p.daemon.status, 0) << dlog;
-  EXPECT_EQ(p.sim.status, 0) << slog;
-  EXPECT_NE(rlog.find("recorded 10000 ticks"), std::string::npos) << rlog;
-  EXPECT_NE(rlog.find("(0 lost in transport, 0 dropped by the recorder, 0 invalid)"), std::string::npos)
-      << rlog;
-  EXPECT_NE(dlog.find("overruns 0 (0 slots)"), std::string::npos) << dlog;
-  EXPECT_NE(dlog.find("lockstep, 0 timeouts"), std::string::npos) << dlog;
-  EXPECT_NE(dlog.find("controller failures 0,"), std::string::npos) << dlog;
-
-  ASSERT_EQ(t.rows.size(), static_cast<std::size_t>(kTicks));
-  const int seq = t.col("seq"), mode = t.col("mode"), pz = t.col("base_pz"), qw = t.col("base_qw"),
-            time = t.col("time"), status = t.col("solver_status");
-  ASSERT_GE(seq, 0);
-  ASSERT_GE(pz, 0);
-  ASSERT_GE(status, 0);
-  double min_z = 1e9, max_err = 0, min_qw = 1;
-  for (std::size_t k = 0; k < t.rows.size(); ++k) {
-    ASSERT_EQ(t.rows[k][static_cast<std::size_t>(seq)], std::to_string(k + 1)) << "a tick is missing";
-    ASSERT_NEAR(t.num(k, time), static_cast<double>(k) * 1e-3, 1e-12) << "lockstep clock at row " << k;
-    ASSERT_EQ(t.rows[k][static_cast<std::size_t>(mode)], "1") << "not active at tick " << k;  // MODE_ACTIVATE
-    // qpcc::Status: 1 Solved, 2 MaxIterations (both give usable torques); never a failure.
-    const double st = t.num(k, status);
-    ASSERT_TRUE(st == 1 || st == 2) << "solver status " << st << " at tick " << k;
-    for (int j = 0; j < 12; ++j) ASSERT_TRUE(std::isfinite(t.num(k, t.col("tau" + std::to_string(j)))));
-    const double z = t.num(k, pz);
-    min_z = std::min(min_z, z);
-    min_qw = std::min(min_qw, std::abs(t.num(k, qw)));
-    if (k >= 1000) max_err = std::max(max_err, std::abs(z - 0.30));  // the base task's height
-  }
-  ::testing::Test::RecordProperty("min_base_height_m", std::to_string(min_z));
-  ::testing::Test::RecordProperty("max_height_error_after_1s_m", std::to_string(max_err));
-  EXPECT_GT(min_z, 0.25) << "the robot sagged or fell";
-  EXPECT_LT(max_err, 5e-3);
-  EXPECT_GT(min_qw, 0.995) << "the base tipped";
-}
-
-}  // namespace
+using namespace ciid::test::lockstep;
 
 TEST(LockstepDds, Go2StandsTenSecondsAndTwoRunsGiveTheSameTrace) {
   const double z0 = standing_height();
   // Two pairs at once on two domains of their own (pid-based, so parallel test runs do not meet).
   const int base = 100 + static_cast<int>(getpid() % 60) * 2;
-  Pair a = start_pair(base, z0);
-  Pair b = start_pair(base + 1, z0);
+  const std::string scene = "configs/scenes/go2_drop.yaml", daemon = "configs/daemon/go2_qpcc_lockstep.yaml";
+  Pair a = start_pair(base, z0, scene, daemon);
+  Pair b = start_pair(base + 1, z0, scene, daemon);
   stop_pair(a);
   stop_pair(b);
   const Csv ta = read_csv(a.csv), tb = read_csv(b.csv);
   check_run(a, ta);
   check_run(b, tb);
-
-  ASSERT_EQ(ta.header, tb.header);
-  ASSERT_EQ(ta.rows.size(), tb.rows.size());
-  std::vector<bool> measured(ta.header.size(), false);
-  for (const char* c : {"solve_time_us", "tick_duration_us", "wakeup_latency_us"}) {
-    ASSERT_GE(ta.col(c), 0) << c;
-    measured[static_cast<std::size_t>(ta.col(c))] = true;
-  }
-  std::size_t differing = 0;
-  std::string first;
-  for (std::size_t k = 0; k < ta.rows.size(); ++k)
-    for (std::size_t c = 0; c < ta.header.size(); ++c)
-      if (!measured[c] && ta.rows[k][c] != tb.rows[k][c]) {
-        if (differing++ == 0)
-          first = "tick " + std::to_string(k) + " " + ta.header[c] + ": " + ta.rows[k][c] + " vs " +
-                  tb.rows[k][c];
-      }
-  EXPECT_EQ(differing, 0u) << "first difference: " << first;
+  expect_same_trace(ta, tb);
   ::testing::Test::RecordProperty("start_height_m", std::to_string(z0));
   if (!::testing::Test::HasFailure()) {  // kept for a look otherwise
     std::filesystem::remove_all(a.dir);
@@ -222,10 +62,5 @@ TEST(LockstepDds, EachSideAloneGivesUpOrStopsCleanly) {
   const auto t0 = std::chrono::steady_clock::now();
   EXPECT_EQ(ciid::test::wait_exit(d, 30s), 0) << ciid::test::read_file(dir + "/ciidd2.log");
   EXPECT_LT(std::chrono::steady_clock::now() - t0, 5s);
-  // Lockstep over CAN is refused at start (not implemented), naming the key.
-  args.back() = "io.mode=can";
-  d = ciid::test::spawn(CIIDD_PATH, args, env, dir + "/ciidd3.log");
-  EXPECT_EQ(ciid::test::wait_exit(d, 30s), 2);
-  EXPECT_NE(ciid::test::read_file(dir + "/ciidd3.log").find("lockstep.enabled"), std::string::npos);
   if (!::testing::Test::HasFailure()) std::filesystem::remove_all(dir);
 }

@@ -76,8 +76,8 @@ CanIo::CanIo(std::unique_ptr<hw::MotorSystem> sys, std::vector<std::size_t> inde
     : sys_(std::move(sys)), index_(std::move(index)), reply_timeout_ns_(reply_timeout_ns) {}
 
 void CanIo::read(std::int64_t now_ns, RobotState& s) noexcept {
-  now_ns_ = now_ns;
-  sys_->collect_replies(at(now_ns + reply_timeout_ns_));
+  now_ns_ = lockstep_ ? monotonic_now_ns() : now_ns;
+  sys_->collect_replies(at(now_ns_ + reply_timeout_ns_));
   bool all = true;
   for (std::size_t i = 0; i < index_.size(); ++i) {
     const hw::JointState& st = sys_->state(index_[i]);
@@ -101,7 +101,8 @@ void CanIo::read(std::int64_t now_ns, RobotState& s) noexcept {
 }
 
 void CanIo::write(std::span<const JointCommand> c, bool enable, Mode) noexcept {
-  const auto deadline = at(now_ns_ + reply_timeout_ns_);
+  const auto deadline =
+      lockstep_ ? at(monotonic_now_ns() + enable_timeout_ns_) : at(now_ns_ + reply_timeout_ns_);
   if (enable && !motors_on_) {
     if (sys_->enable(deadline) == hw::ExchangeStatus::all_fresh)
       motors_on_ = true;

@@ -118,12 +118,16 @@ struct DdsIo::Impl {
     if (o.joint_io) {
       state = std::make_unique<Subscriber<msg::RobotState>>(
           participant, sync_options<msg::RobotState>(o, &arrivals, kLockstepState));
-      tr::PublisherOptions po;
-      if (o.lockstep) po.topic = kLockstepCommand;
-      command = std::make_unique<Publisher<msg::MotorCommand>>(participant, po);
     } else {
       base = std::make_unique<Subscriber<msg::BaseStateStamped>>(
           participant, sync_options<msg::BaseStateStamped>(o, &arrivals, kLockstepBase));
+    }
+    // can mode in lockstep: the command goes to the motors over CAN and, as the tick marker the
+    // simulator steps on, over DDS too.
+    if (o.joint_io || o.lockstep) {
+      tr::PublisherOptions po;
+      if (o.lockstep) po.topic = kLockstepCommand;
+      command = std::make_unique<Publisher<msg::MotorCommand>>(participant, po);
     }
   }
 

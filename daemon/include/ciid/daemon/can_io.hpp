@@ -31,6 +31,13 @@ class CanIo final : public RobotIo {
   void read(std::int64_t now_ns, RobotState& state) noexcept override;
   void write(std::span<const JointCommand> commands, bool enable, Mode mode) noexcept override;
 
+  // Lockstep: the tick's time is the lockstep clock, so reply and enable deadlines are taken on the
+  // wall clock instead, and enabling waits up to `enable_timeout_ns` (the simulator answers while
+  // it waits for the tick marker; a slow machine must not turn into a tick-late activation).
+  void set_lockstep(std::int64_t enable_timeout_ns) noexcept {
+    lockstep_ = true;
+    enable_timeout_ns_ = enable_timeout_ns;
+  }
   hw::MotorSystem& motors() noexcept { return *sys_; }
   std::uint64_t enable_failures() const noexcept { return enable_failures_; }
 
@@ -41,6 +48,8 @@ class CanIo final : public RobotIo {
   std::int64_t now_ns_ = 0;
   std::uint64_t enable_failures_ = 0;
   bool motors_on_ = false;  // enter-motor-mode sent and not yet undone
+  bool lockstep_ = false;
+  std::int64_t enable_timeout_ns_ = 0;
 };
 
 }  // namespace ciid::daemon

@@ -90,17 +90,20 @@ class DdsIo final : public RobotIo, public LockstepSync {
   std::uint64_t stale_requests_ = 0;
 };
 
-// io.mode can: the motors from CanIo, the rest (base, targets, mode, trace) from DdsIo.
+// io.mode can: the motors from CanIo, the rest (base, targets, mode, trace) from DdsIo. In
+// lockstep DdsIo also sends the command (the tick marker) and is the LockstepSync (base state).
 class CanDdsIo final : public RobotIo {
  public:
   CanDdsIo(std::unique_ptr<RobotIo> can, std::unique_ptr<DdsIo> dds)
       : can_(std::move(can)), dds_(std::move(dds)) {}
   void read(std::int64_t now_ns, RobotState& s) noexcept override {
     can_->read(now_ns, s);
-    dds_->read_base(now_ns, s);
+    dds_->read(now_ns, s);  // without joint I/O: the base only (and the tick count)
   }
+  // CAN first: in lockstep the DDS command is the marker after which the simulator steps.
   void write(std::span<const JointCommand> c, bool enable, Mode mode) noexcept override {
     can_->write(c, enable, mode);
+    dds_->write(c, enable, mode);
   }
   Request poll_request() noexcept override { return dds_->poll_request(); }
   void trace(const TraceInput& t) noexcept override { dds_->trace(t); }
