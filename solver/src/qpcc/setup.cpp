@@ -93,6 +93,28 @@ void init(const Problem& problem, Workspace& w, Results& r) {
   w.Gs.setZero(n3, n);
   w.r_m.setZero(d.m);
   w.modes.assign(static_cast<std::size_t>(d.nc), Mode::Break);
+  const Eigen::Index nrow = d.na + 5 * d.nc;  // at most 5 rows per contact (sliding held at zero speed)
+  w.pmodes.assign(static_cast<std::size_t>(d.nc), Mode::Break);
+  w.ptheta.setZero(d.nc);
+  w.pact.assign(static_cast<std::size_t>(d.na), 0);
+  w.R.setZero(nrow, n);
+  w.Rs.setZero(nrow, n);
+  for (Eigen::VectorXd* v : {&w.rr, &w.rho_r, &w.nu, &w.pres}) v->setZero(nrow);
+  w.prow.assign(static_cast<std::size_t>(d.nc), 0);
+  w.Kp.setZero(n, n);
+  for (Eigen::VectorXd* v : {&w.px, &w.px_prev, &w.px_save, &w.prhs}) v->setZero(n);
+  w.ps.setZero(n3);
+  for (Eigen::VectorXd* v : {&w.pgrad, &w.pgrad0, &w.ptheta0}) v->setZero(d.nc);
+  w.pH.setZero(d.nc, d.nc);
+  w.bx.setZero(n);
+  w.by.setZero(n);
+  w.bs.setZero(n3);
+  w.bys.setZero(n3);
+  w.btheta.setZero(d.nc);
+  w.bmodes.assign(static_cast<std::size_t>(d.nc), Mode::Break);
+  w.bact.assign(static_cast<std::size_t>(d.na), 0);
+  w.pcorner.assign(static_cast<std::size_t>(d.nc), 0);
+  w.bcorner.assign(static_cast<std::size_t>(d.nc), 0);
   w.initialized = true;
   w.warm_valid = false;
 
@@ -139,6 +161,9 @@ bool check(const Problem& p, const Workspace& w) noexcept {
   return true;
 }
 
-void reset_warm_start(Workspace& w) noexcept { w.warm_valid = false; }
+void reset_warm_start(Workspace& w) noexcept {
+  w.warm_valid = false;
+  w.polish_valid = false;
+}
 
 }  // namespace ciid::qpcc

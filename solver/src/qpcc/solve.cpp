@@ -11,9 +11,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "ciid/qpcc/projection.hpp"
 #include "ciid/qpcc/qpcc.hpp"
+#include "polish.hpp"
 
 namespace ciid::qpcc {
 
@@ -87,9 +89,13 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   r.iterations_inner = 0;
   r.iterations_outer = 0;
   r.factorizations = 0;
+  r.polish_solves = 0;
+  r.polished = false;
+  r.explored = 0;
   const auto fail = [&](Status s) {
     zero_results(r);
     w.warm_valid = false;
+    w.polish_valid = false;
     r.status = s;
     r.solve_time_us = elapsed_us();
     return s;
@@ -116,8 +122,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   w.q0 = -w.q0;
   w.q0.head(na).array() += p.Wa.array() * p.lambda_a_ref.array();
   w.q0.tail(ns).array() += p.Wc.array() * p.lambda_c_ref.array();
-  w.GtG.noalias() = w.G.transpose() * w.G;
-  if (!w.Q0.allFinite() || !w.GtG.allFinite() || !w.q0.allFinite()) return fail(Status::NumericalFailure);
+  if (!w.Q0.allFinite() || !w.q0.allFinite() || !w.G.allFinite()) return fail(Status::NumericalFailure);
 
   Eigen::VectorXd& x = w.x;
   Eigen::VectorXd& s = w.s;
@@ -126,6 +131,85 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   Eigen::VectorXd& y = w.y;
   Eigen::VectorXd& ys = w.ys;
   const auto lo = p.lambda_a_min.array(), hi = p.lambda_a_max.array();
+
+  // Results: the projected copies, σ recomputed from them, objective and NCP residuals.
+  // After a polish the multipliers are already those of the returned copies.
+  double primal = 0, dual = 0;
+  int total = 0, outer = 0;
+  const bool warm_entry = st.warm_start && w.warm_valid;
+  const auto finish = [&](Status status, bool polished) {
+    if (!polished) {
+      // Multipliers consistent with the returned copies (the ones the KKT residuals refer to).
+      y.noalias() += w.pen.cwiseProduct(x - xh);
+      ys.noalias() += w.rho_v.cwiseProduct(s - sh);
+    }
+    if (st.polish && (warm_entry ? st.explore_warm : st.explore_cold)) {
+      if (!polished) detail::guess_from_iterate(p, w);
+      double f =
+          status == Status::Solved ? detail::objective_at_copies(w) : std::numeric_limits<double>::infinity();
+      if (detail::explore(p, st, w, f, r.polish_solves, r.explored)) {
+        polished = true;
+        status = Status::Solved;
+      }
+    }
+    r.lambda_a = xh.head(na);
+    r.lambda_c = xh.tail(ns);
+    r.sigma = p.g;
+    r.sigma.noalias() += w.G * xh;
+    r.y_a = y.head(na);
+    r.y_c = y.tail(ns);
+    r.y_sigma = ys;
+    w.r_m = p.b;
+    w.r_m.noalias() += w.E * xh;
+    r.objective = 0.5 * w.r_m.squaredNorm() +
+                  0.5 * (p.Wa.array() * (xh.head(na) - p.lambda_a_ref).array().square()).sum() +
+                  0.5 * (p.Wc.array() * (xh.tail(ns) - p.lambda_c_ref).array().square()).sum();
+    r.complementarity = 0;
+    for (Index i = 0; i < nc; ++i) {
+      const double c =
+          contact_complementarity(r.lambda_c.segment<3>(3 * i), r.sigma.segment<3>(3 * i), p.mu[i]);
+      r.contact_complementarity[i] = c;
+      r.complementarity = std::max(r.complementarity, c);
+      r.modes[static_cast<std::size_t>(i)] = w.modes[static_cast<std::size_t>(i)];
+    }
+    if (polished) {
+      // Primal: the copies equal the solution of the piece up to its projection; dual: the
+      // stationarity ∇f + y + Gᵀyσ at the returned copies.
+      primal = inf_norm(r.sigma - sh);
+      w.tmp_n.noalias() = w.Q0 * xh;
+      w.tmp_n -= w.q0;
+      w.tmp_n += y;
+      w.tmp_n.noalias() += w.G.transpose() * ys;
+      dual = inf_norm(w.tmp_n);
+    }
+    r.primal_residual = primal;
+    r.dual_residual = dual;
+    r.iterations_inner = total;
+    r.iterations_outer = outer + (status == Status::Solved && !polished ? 1 : 0);
+    r.polished = polished;
+    r.xi = na > 0 ? w.pen.head(na).maxCoeff() : 0;
+    r.eta = ns > 0 ? w.pen.tail(ns).maxCoeff() : 0;
+    r.rho = ns > 0 ? w.rho_v.maxCoeff() : 0;
+    if (!std::isfinite(r.objective) || !r.sigma.allFinite() || !std::isfinite(r.complementarity))
+      return fail(Status::NumericalFailure);
+    // The next warm start's polish guess: this solution's active set.
+    if (!polished) detail::guess_from_iterate(p, w);
+    w.warm_valid = true;
+    r.status = status;
+    r.solve_time_us = elapsed_us();
+    return status;
+  };
+  const auto try_polish = [&] {
+    const detail::PolishOutcome po = detail::polish(p, st, w);
+    r.polish_solves += po.solves;
+    return po.success;
+  };
+
+  // A warm start whose active set still holds needs no iteration at all.
+  if (st.polish && warm_entry && w.polish_valid && try_polish()) return finish(Status::Solved, true);
+
+  w.GtG.noalias() = w.G.transpose() * w.G;
+  if (!w.GtG.allFinite()) return fail(Status::NumericalFailure);
 
   // Penalty scales: ρ so that ρ GᵀG weighs like EᵀE + W, then ξ and η like the diagonal of the
   // resulting blocks (their means), so the defaults do not depend on the problem's units.
@@ -208,9 +292,9 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   const double eps_floor = std::max(st.eps_rel, 1e-15);
 
   Status status = Status::MaxIterations;
-  int total = 0, outer = 0;
-  double primal = 0, dual = 0;
   bool stop = false;
+  // Polish attempts from the iterate once its active set has been stable for a while.
+  int stable = 0, next_polish = std::max(1, st.polish_stable_iter);
   while (!stop) {
     // Scale of the gradient terms for the relative inner tolerance (fixed within the inner loop).
     const double dscale =
@@ -229,6 +313,12 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
       w.shat_prev = sh;
       // (2) Projections.
       xh.head(na) = (x.head(na) + y.head(na).cwiseQuotient(w.pen.head(na))).array().max(lo).min(hi).matrix();
+      bool active_set_changed = false;
+      for (Index i = 0; i < na; ++i) {
+        const bool was = w.xhat_prev[i] == p.lambda_a_min[i] || w.xhat_prev[i] == p.lambda_a_max[i];
+        const bool is = xh[i] == p.lambda_a_min[i] || xh[i] == p.lambda_a_max[i];
+        active_set_changed |= was != is;
+      }
       for (Index i = 0; i < nc; ++i) {
         const Index k = na + 3 * i;
         const double eta = w.pen[k], rho = w.rho_v[3 * i];
@@ -237,8 +327,10 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
         const ContactProjection pr = project_contact(zl, zs, eta, rho, p.mu[i]);
         xh.segment<3>(k) = pr.lambda;
         sh.segment<3>(3 * i) = pr.sigma;
+        active_set_changed |= w.modes[static_cast<std::size_t>(i)] != pr.mode;
         w.modes[static_cast<std::size_t>(i)] = pr.mode;
       }
+      stable = active_set_changed ? 0 : stable + 1;
       // Residuals. Dual: the stationarity of the Lagrangian at the new copies with the updated
       // multipliers is P(x̂_prev − x̂) + Gᵀ R(σ̂_prev − σ̂).
       w.tmp_s = w.rho_v.cwiseProduct(w.shat_prev - sh);
@@ -250,6 +342,11 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
       ++inner;
       ++total;
       if (!std::isfinite(primal) || !std::isfinite(dual)) return fail(Status::NumericalFailure);
+      if (st.polish && stable >= next_polish) {
+        detail::guess_from_iterate(p, w);
+        if (try_polish()) return finish(Status::Solved, true);
+        next_polish *= 2;
+      }
       const double xs = std::max(inf_norm(x), inf_norm(xh)), ss = std::max(inf_norm(s), inf_norm(sh));
       const bool primal_ok = px <= st.eps_abs + st.eps_rel * xs && ps <= st.eps_abs + st.eps_rel * ss;
       if (primal_ok) {
@@ -312,44 +409,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
     }
   }
 
-  // Multipliers consistent with the returned copies (the ones the KKT residuals refer to).
-  y.noalias() += w.pen.cwiseProduct(x - xh);
-  ys.noalias() += w.rho_v.cwiseProduct(s - sh);
-
-  // Results: the projected copies, σ recomputed from them, objective and NCP residuals.
-  r.lambda_a = xh.head(na);
-  r.lambda_c = xh.tail(ns);
-  r.sigma = p.g;
-  r.sigma.noalias() += w.G * xh;
-  r.y_a = y.head(na);
-  r.y_c = y.tail(ns);
-  r.y_sigma = ys;
-  w.r_m = p.b;
-  w.r_m.noalias() += w.E * xh;
-  r.objective = 0.5 * w.r_m.squaredNorm() +
-                0.5 * (p.Wa.array() * (xh.head(na) - p.lambda_a_ref).array().square()).sum() +
-                0.5 * (p.Wc.array() * (xh.tail(ns) - p.lambda_c_ref).array().square()).sum();
-  r.complementarity = 0;
-  for (Index i = 0; i < nc; ++i) {
-    const double c =
-        contact_complementarity(r.lambda_c.segment<3>(3 * i), r.sigma.segment<3>(3 * i), p.mu[i]);
-    r.contact_complementarity[i] = c;
-    r.complementarity = std::max(r.complementarity, c);
-    r.modes[static_cast<std::size_t>(i)] = w.modes[static_cast<std::size_t>(i)];
-  }
-  r.primal_residual = primal;
-  r.dual_residual = dual;
-  r.iterations_inner = total;
-  r.iterations_outer = outer + (status == Status::Solved ? 1 : 0);
-  r.xi = na > 0 ? w.pen.head(na).maxCoeff() : 0;
-  r.eta = ns > 0 ? w.pen.tail(ns).maxCoeff() : 0;
-  r.rho = ns > 0 ? w.rho_v.maxCoeff() : 0;
-  if (!std::isfinite(r.objective) || !r.sigma.allFinite() || !std::isfinite(r.complementarity))
-    return fail(Status::NumericalFailure);
-  w.warm_valid = true;
-  r.status = status;
-  r.solve_time_us = elapsed_us();
-  return status;
+  return finish(status, false);
 }
 
 }  // namespace ciid::qpcc

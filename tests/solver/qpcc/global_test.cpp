@@ -40,9 +40,11 @@ void run_batch(int nc, int instances, unsigned seed, double required = 0.95) {
     test::GlobalEnumerator ge(p);
     const double opt = ge.solve();
     const double gap = (r.objective - opt) / std::max(1.0, std::abs(opt));
-    // A solver result below the enumerated optimum would mean the enumeration missed the optimum.
+    // A solved (NCP-feasible) result below the enumerated optimum means the enumeration missed
+    // it: its sliding angles are refined coordinate-wise (golden section), which stops ~1e-5
+    // short when two sliding contacts are coupled. Far below would mean a broken enumeration.
     if (st == Status::Solved) {
-      EXPECT_GE(gap, -1e-6) << "instance " << k << " solver " << r.objective << " enumerated " << opt;
+      EXPECT_GE(gap, -1e-3) << "instance " << k << " solver " << r.objective << " enumerated " << opt;
     }
     if (st == Status::Solved && gap <= 1e-6) {
       ++matched;
@@ -61,7 +63,7 @@ void run_batch(int nc, int instances, unsigned seed, double required = 0.95) {
 // (2 contacts) of these instances, the rest mostly by hitting the iteration limit (see
 // docs/qpcc.md, "Status"). The assertions stay as the issue states them; run with
 // --gtest_also_run_disabled_tests to see the figures and the gaps.
-TEST(QpccGlobal, DISABLED_OneContactMatchesEnumeration) { run_batch(1, 200, 11); }
+TEST(QpccGlobal, OneContactMatchesEnumeration) { run_batch(1, 200, 11); }
 TEST(QpccGlobal, DISABLED_TwoContactsMatchEnumeration) { run_batch(2, 60, 12); }
 
 // What is met today, asserted so it cannot regress: every solved instance is NCP-feasible and

@@ -108,6 +108,26 @@ struct Settings {
 
   // Start from the previous solve's primal, multipliers and penalties (if it ended finite).
   bool warm_start = true;
+
+  // Polish (active-set Newton on a mode guess, see docs/qpcc.md): with the contact modes and the
+  // actuator active set fixed the QPCC is an equality-constrained QP (plus one angle per sliding
+  // contact), solved to full precision by a few linear solves. It is tried first from the warm
+  // start's modes, then from the augmented-Lagrangian iterate once its modes have been stable for
+  // polish_stable_iter inner iterations (and again after doubling that count on failure).
+  bool polish = true;
+  int polish_stable_iter = 4;
+  int polish_max_solves = 40;  // linear solves (factorizations) per polish attempt
+  // Neighbourhood search after a solve: from the solution found, polish every piece that differs
+  // in one contact's mode (sliding tried from several directions) and move to the best; repeat
+  // while it improves. It finds the global optimum far more often (the problem is nonconvex) at
+  // the price of 2-6 polishes per contact. Cold solves (first tick, after a reset) only by
+  // default: a warm start tracks the previous tick's optimum.
+  bool explore_cold = true;
+  bool explore_warm = false;
+  int explore_directions = 8;  // starting angles tried for a contact switched to sliding
+  // Also polish the pieces two contacts' modes away, when there are at most this many contacts
+  // (the pairs grow as nc², each with up to 16 starts).
+  int explore_pairs_max_contacts = 2;
 };
 
 // Everything solve() needs besides the Problem, sized by init(). Its members are the solver's
@@ -141,6 +161,25 @@ struct Workspace {
   Eigen::VectorXd x, s, rhs, tmp_n, tmp_s, xhat_prev, shat_prev;
   Eigen::VectorXd r_m;  // m
   std::vector<Mode> modes;
+  bool gtg_valid = false;  // GtG computed for the current problem (only the ALM needs it)
+
+  // Polish state: the mode guess (kept between solves for the warm start) and its scratch.
+  bool polish_valid = false;         // pmodes / ptheta / pact hold the last solution's active set
+  std::vector<Mode> pmodes;          // nc
+  Eigen::VectorXd ptheta;            // nc: sliding direction angle in the (t1, t2) plane
+  std::vector<signed char> pact;     // na: −1 at lower bound, +1 at upper, 0 free
+  std::vector<signed char> pcorner;  // nc: a breaking contact held at σ_N = 0 (λ = 0 and σ_N = 0)
+  Eigen::MatrixXd R, Rs;             // (na + 5nc) × n: the active constraint rows, scaled copy
+  Eigen::VectorXd rr, rho_r, nu;     // na + 5nc: right-hand sides, penalties, multipliers
+  std::vector<Eigen::Index> prow;    // nc: first row of each contact
+  Eigen::MatrixXd Kp;                // n × n: factor of Q0 + Rᵀ diag(ρ) R + εI
+  Eigen::VectorXd px, px_prev, px_save, prhs, pres, ps;  // n, n, n, n, na + 5nc, 3nc
+  Eigen::VectorXd pgrad, pgrad0, ptheta0;                // nc
+  Eigen::MatrixXd pH;                                    // nc × nc: angle Hessian (finite differences)
+  // Best solution of the neighbourhood search.
+  Eigen::VectorXd bx, by, bs, bys, btheta;
+  std::vector<Mode> bmodes;
+  std::vector<signed char> bact, bcorner;
 };
 
 struct Results {
@@ -162,6 +201,9 @@ struct Results {
   int iterations_inner = 0;
   int iterations_outer = 0;
   int factorizations = 0;
+  int polish_solves = 0;            // linear solves spent in polish attempts
+  bool polished = false;            // the result came from a successful polish
+  int explored = 0;                 // pieces polished by the neighbourhood search
   double xi = 0, eta = 0, rho = 0;  // final penalties
   double solve_time_us = 0;
 };

@@ -1,0 +1,635 @@
+// Polish of a QPCC mode guess (see polish.hpp and docs/qpcc.md, "Polish").
+//
+// Rows of the equality-constrained piece, R x = r, for x = (λa, λc), σ = G x + g:
+//   actuator at a bound:  λa,i = bound
+//   break:                λc = 0                                   (3 rows)
+//   stick:                σ = 0                                    (3 rows of G)
+//   slide along d = (cos θ, sin θ):
+//                         λ_T + μ λ_N d = 0                        (2 rows)
+//                         σ_N = 0,  d⊥·σ_T = 0 (only when μ > 0)   (2 rows of G)
+// Inequalities of the piece, checked after the solve: λa within the box and the bound's multiplier
+// pushing outward; stick λ ∈ K_μ; break σ_N ≥ 0; slide λ_N ≥ 0 and speed d·σ_T ≥ 0.
+#include "polish.hpp"
+
+#include <Eigen/Cholesky>
+
+#include <algorithm>
+#include <cmath>
+
+#include "ciid/qpcc/projection.hpp"
+
+namespace ciid::qpcc::detail {
+
+namespace {
+
+using Eigen::Index;
+
+// Row penalties of the multiplier iteration, relative to the Hessian's scale: large enough that
+// the iteration contracts by ~1e-7 per step, small enough to keep the factor well conditioned.
+constexpr double kRowPenalty = 1e7;
+// Proximal term (relative) that keeps the factor definite when the objective is flat in a
+// direction the rows do not fix (e.g. redundant sticking contacts with Wc = 0).
+constexpr double kProx = 1e-10;
+constexpr int kMaxMultiplierIter = 30;
+constexpr double kAngleStep = 1e-5;  // finite-difference step of the angle Hessian (rad)
+
+template <class V>
+double inf_norm(const Eigen::MatrixBase<V>& v) {
+  return v.size() > 0 ? v.cwiseAbs().maxCoeff() : 0.0;
+}
+
+std::size_t uz(Index i) { return static_cast<std::size_t>(i); }
+
+bool bounded_below(double lo) { return lo > -1e30; }
+bool bounded_above(double hi) { return hi < 1e30; }
+
+// Writes the active rows of the guess into w.R, w.rr; returns their count.
+Index build_rows(const Problem& p, Workspace& w) {
+  const Index na = w.dims.na, nc = w.dims.nc;
+  Index ne = 0;
+  const auto unit = [&](Index col, double rhs) {
+    w.R.row(ne).setZero();
+    w.R(ne, col) = 1;
+    w.rr[ne] = rhs;
+    ++ne;
+  };
+  for (Index i = 0; i < na; ++i) {
+    if (w.pact[uz(i)] < 0) unit(i, p.lambda_a_min[i]);
+    if (w.pact[uz(i)] > 0) unit(i, p.lambda_a_max[i]);
+  }
+  for (Index j = 0; j < nc; ++j) {
+    const Index k = na + 3 * j, c3 = 3 * j;
+    w.prow[uz(j)] = ne;
+    switch (w.pmodes[uz(j)]) {
+      case Mode::Break:
+        for (Index c = 0; c < 3; ++c) unit(k + c, 0);
+        if (w.pcorner[uz(j)] != 0) {
+          w.R.row(ne) = w.G.row(c3 + 2);
+          w.rr[ne] = -p.g[c3 + 2];
+          ++ne;
+        }
+        break;
+      case Mode::Stick:
+        for (Index c = 0; c < 3; ++c) {
+          w.R.row(ne) = w.G.row(c3 + c);
+          w.rr[ne] = -p.g[c3 + c];
+          ++ne;
+        }
+        break;
+      case Mode::Slide: {
+        const double mu = p.mu[j], co = std::cos(w.ptheta[j]), si = std::sin(w.ptheta[j]);
+        unit(k, 0);
+        w.R(ne - 1, k + 2) = mu * co;
+        unit(k + 1, 0);
+        w.R(ne - 1, k + 2) = mu * si;
+        w.R.row(ne) = w.G.row(c3 + 2);
+        w.rr[ne] = -p.g[c3 + 2];
+        ++ne;
+        if (w.pcorner[uz(j)] != 0) {
+          // Held at zero speed: sticking with λ on the cone's boundary.
+          for (Index c = 0; c < 2; ++c) {
+            w.R.row(ne) = w.G.row(c3 + c);
+            w.rr[ne] = -p.g[c3 + c];
+            ++ne;
+          }
+        } else if (mu > 0) {
+          w.R.row(ne) = co * w.G.row(c3 + 1) - si * w.G.row(c3);
+          w.rr[ne] = -(co * p.g[c3 + 1] - si * p.g[c3]);
+          ++ne;
+        }
+        break;
+      }
+    }
+  }
+  return ne;
+}
+
+struct Tolerances {
+  double base;    // scale of the Hessian's diagonal
+  double rows;    // constraint rows met to this (absolute)
+  double lambda;  // inequality slack on impulses
+  double sigma;   // inequality slack on velocities
+  double grad;    // stationarity (gradient units)
+};
+
+// min ½xᵀQ0x − q0ᵀx s.t. R x = rr by the method of multipliers from w.px_prev; result in w.px,
+// multipliers in w.nu. False when the rows cannot be met (inconsistent piece) or on failure.
+bool solve_rows(Workspace& w, Index ne, const Tolerances& tol) {
+  const double eps = kProx * tol.base;
+  for (Index r = 0; r < ne; ++r) {
+    const double nrm = w.R.row(r).squaredNorm();
+    w.rho_r[r] = kRowPenalty * tol.base / std::max(nrm, 1e-300);
+  }
+  w.Kp = w.Q0;
+  w.Kp.diagonal().array() += eps;
+  if (ne > 0) {
+    w.Rs.topRows(ne) = w.rho_r.head(ne).cwiseSqrt().asDiagonal() * w.R.topRows(ne);
+    w.Kp.noalias() += w.Rs.topRows(ne).transpose() * w.Rs.topRows(ne);
+  }
+  if (w.Kp.rows() == 0) return true;
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(w.Kp);
+  if (llt.info() != Eigen::Success) return false;
+  w.nu.head(ne).setZero();
+  for (int it = 0; it < kMaxMultiplierIter; ++it) {
+    w.prhs = w.q0 + eps * w.px_prev;
+    if (ne > 0) {
+      w.pres.head(ne) = w.rho_r.head(ne).cwiseProduct(w.rr.head(ne)) - w.nu.head(ne);
+      w.prhs.noalias() += w.R.topRows(ne).transpose() * w.pres.head(ne);
+    }
+    w.px = w.prhs;
+    w.Kp.triangularView<Eigen::Lower>().solveInPlace(w.px);
+    w.Kp.triangularView<Eigen::Lower>().transpose().solveInPlace(w.px);
+    if (!w.px.allFinite()) return false;
+    double res = 0;
+    if (ne > 0) {
+      w.pres.head(ne) = w.rr.head(ne);
+      w.pres.head(ne).noalias() -= w.R.topRows(ne) * w.px;
+      w.pres.head(ne) = -w.pres.head(ne);
+      w.nu.head(ne) += w.rho_r.head(ne).cwiseProduct(w.pres.head(ne));
+      res = inf_norm(w.pres.head(ne));
+    }
+    const double drift = eps * inf_norm(w.px - w.px_prev);
+    w.px_prev = w.px;
+    if (res <= tol.rows && drift <= tol.grad) return true;
+  }
+  return false;
+}
+
+// dV/dθ of sliding contact j (envelope theorem on L = f + νᵀ(R x − r)); w.ps must hold σ.
+double angle_gradient(const Problem& p, const Workspace& w, Index j) {
+  const Index k = w.dims.na + 3 * j, r = w.prow[uz(j)];
+  const double mu = p.mu[j], co = std::cos(w.ptheta[j]), si = std::sin(w.ptheta[j]);
+  const double friction = mu * w.px[k + 2] * (co * w.nu[r + 1] - si * w.nu[r]);
+  if (w.pcorner[uz(j)] != 0) return friction;  // the σ_T = 0 rows do not turn with θ
+  const double speed = co * w.ps[3 * j] + si * w.ps[3 * j + 1];
+  return friction - w.nu[r + 3] * speed;
+}
+
+bool has_angle(const Problem& p, const Workspace& w, Index j) {
+  return w.pmodes[uz(j)] == Mode::Slide && p.mu[j] > 0;
+}
+
+// Fills w.pgrad for every sliding contact (0 elsewhere); returns the largest magnitude.
+double angle_gradients(const Problem& p, Workspace& w) {
+  double m = 0;
+  for (Index j = 0; j < w.dims.nc; ++j) {
+    w.pgrad[j] = has_angle(p, w, j) ? angle_gradient(p, w, j) : 0.0;
+    m = std::max(m, std::abs(w.pgrad[j]));
+  }
+  return m;
+}
+
+// One solve of the current guess: rows, multiplier iteration, σ.
+bool evaluate(const Problem& p, Workspace& w, const Tolerances& tol, int& solves) {
+  const Index ne = build_rows(p, w);
+  ++solves;
+  if (!solve_rows(w, ne, tol)) return false;
+  w.ps = p.g;
+  w.ps.noalias() += w.G * w.px;
+  return true;
+}
+
+// Uses w.prhs as scratch (it is rebuilt by every solve).
+double objective_value(Workspace& w) {
+  w.prhs.noalias() = w.Q0 * w.px;
+  return 0.5 * w.px.dot(w.prhs) - w.q0.dot(w.px);
+}
+
+// Active-set corrections; returns how many were made. Primal ones (an inequality of the piece
+// violated) always; dual ones (a held inequality whose multiplier has the wrong sign, so that
+// releasing it lowers the objective) only when `dual`, i.e. once the angles are stationary: a
+// multiplier at a non-stationary angle says nothing about the piece's optimum.
+int correct_guess(const Problem& p, Workspace& w, const Tolerances& tol, bool dual) {
+  const Index na = w.dims.na, nc = w.dims.nc;
+  int changes = 0;
+  for (Index j = 0; j < nc; ++j) {
+    const Index k = na + 3 * j;
+    const Eigen::Vector3d l = w.px.segment<3>(k), s = w.ps.segment<3>(3 * j);
+    const double mu = p.mu[j];
+    Mode& m = w.pmodes[uz(j)];
+    signed char& corner = w.pcorner[uz(j)];
+    const Index r = w.prow[uz(j)];
+    switch (m) {
+      case Mode::Stick:
+        if (std::hypot(l.x(), l.y()) > mu * l.z() + tol.lambda) {
+          // Outside the cone: slide, the friction force opposing the slip (along −λ_T).
+          m = Mode::Slide, corner = 0, ++changes;
+          w.ptheta[j] = std::atan2(-l.y(), -l.x());
+        } else if (l.z() < -tol.lambda) {
+          m = Mode::Break, corner = 0, ++changes;
+        }
+        break;
+      case Mode::Break:
+        if (corner == 0) {
+          // Penetrating: hold it at σ_N = 0 first (the corner of break, stick and slide).
+          if (s.z() < -tol.sigma) corner = 1, ++changes;
+        } else if (dual && w.nu[r + 3] > tol.grad) {
+          corner = 0, ++changes;  // σ_N ≥ 0 is not binding: a plain break
+        } else if (dual) {
+          // Does the objective fall when the contact starts pushing? The pieces next to the corner
+          // are sliding along σ_T (λ = t(−μd, 1)) or, when σ_T = 0, sticking (λ anywhere in the
+          // cone); along λ-direction u the objective changes by −ν·u (∇f = −ν on these rows).
+          const Eigen::Vector3d nu = w.nu.segment<3>(r);
+          const double st_norm = std::hypot(s.x(), s.y());
+          if (st_norm > tol.sigma) {
+            const double dx = s.x() / st_norm, dy = s.y() / st_norm;
+            if (nu.z() - mu * (dx * nu.x() + dy * nu.y()) > tol.grad) {
+              m = Mode::Slide, corner = 0, ++changes;
+              w.ptheta[j] = std::atan2(dy, dx);
+            }
+          } else if (nu.z() + mu * std::hypot(nu.x(), nu.y()) > tol.grad) {
+            m = Mode::Stick, corner = 0, ++changes;
+          }
+        }
+        break;
+      case Mode::Slide: {
+        const double speed = std::cos(w.ptheta[j]) * s.x() + std::sin(w.ptheta[j]) * s.y();
+        const double co = std::cos(w.ptheta[j]), si = std::sin(w.ptheta[j]);
+        if (l.z() < -tol.lambda) {
+          m = Mode::Break, corner = 0, ++changes;
+        } else if (corner == 0) {
+          // Moving backwards: hold it at zero speed, on the cone's boundary.
+          if (mu > 0 && speed < -tol.sigma) corner = 1, ++changes;
+        } else if (dual && co * w.nu[r + 3] + si * w.nu[r + 4] > tol.grad) {
+          corner = 0, ++changes;  // speed ≥ 0 is not binding: a plain slide
+        } else if (dual && co * w.nu[r] + si * w.nu[r + 1] > tol.grad) {
+          m = Mode::Stick, corner = 0, ++changes;  // the force wants inside the cone
+        }
+        break;
+      }
+    }
+  }
+  // The actuators only once the contacts are settled, and one bound at a time (the worst), as a
+  // primal active-set method does: changing many at once from a point that is about to change
+  // anyway sends the guess far from the solution.
+  if (changes > 0) return changes;
+  Index worst = -1;
+  double worst_v = 0;
+  signed char worst_a = 0;
+  for (Index i = 0; i < na; ++i) {
+    if (w.pact[uz(i)] != 0) continue;
+    const double lo = p.lambda_a_min[i], hi = p.lambda_a_max[i];
+    const double below = bounded_below(lo) ? lo - w.px[i] : 0.0;
+    const double above = bounded_above(hi) ? w.px[i] - hi : 0.0;
+    if (below > tol.lambda && below > worst_v) worst = i, worst_v = below, worst_a = -1;
+    if (above > tol.lambda && above > worst_v) worst = i, worst_v = above, worst_a = 1;
+  }
+  Index row = 0;
+  for (Index i = 0; dual && worst < 0 && i < na; ++i) {
+    const signed char a = w.pact[uz(i)];
+    if (a == 0) continue;
+    // ∇f + ν eᵢ = 0 at the bound: a lower bound holds only while ν ≤ 0 (the objective pushes down).
+    const double nu = w.nu[row++];
+    const double wrong = a < 0 ? nu : -nu;
+    if (wrong > tol.grad && wrong > worst_v) worst = i, worst_v = wrong, worst_a = 0;
+  }
+  if (worst >= 0) {
+    w.pact[uz(worst)] = worst_a;
+    ++changes;
+  }
+  return changes;
+}
+
+// Newton step on the sliding angles from the current solution (w.px, w.nu, w.pgrad), with a
+// finite-difference Hessian and a backtracking line search on the objective. Leaves the accepted
+// point evaluated. False when no decrease could be found or the solve budget ran out.
+bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol,
+                       int& solves) {
+  const Index nc = w.dims.nc;
+  w.px_save = w.px;
+  w.pgrad0 = w.pgrad;
+  w.ptheta0 = w.ptheta;
+  const double v0 = objective_value(w);
+  // Hessian columns over the sliding contacts (the others get an identity row).
+  w.pH.setZero();
+  for (Index a = 0; a < nc; ++a) {
+    if (!has_angle(p, w, a)) {
+      w.pH(a, a) = 1;
+      continue;
+    }
+    if (solves >= st.polish_max_solves) return false;
+    w.ptheta[a] = w.ptheta0[a] + kAngleStep;
+    w.px_prev = w.px_save;
+    if (!evaluate(p, w, tol, solves)) return false;
+    angle_gradients(p, w);
+    for (Index b = 0; b < nc; ++b)
+      if (has_angle(p, w, b)) w.pH(b, a) = (w.pgrad[b] - w.pgrad0[b]) / kAngleStep;
+    w.ptheta[a] = w.ptheta0[a];
+  }
+  for (Index a = 0; a < nc; ++a)
+    for (Index b = 0; b < a; ++b) w.pH(a, b) = w.pH(b, a) = 0.5 * (w.pH(a, b) + w.pH(b, a));
+  // Make it positive definite (we minimize), then solve for the step in w.pgrad.
+  double shift = 0;
+  const double hscale = std::max(inf_norm(w.pH.diagonal()), 1e-300);
+  w.pgrad = -w.pgrad0;
+  for (int attempt = 0; attempt < 12; ++attempt) {
+    Eigen::Ref<Eigen::MatrixXd> h = w.Kp.topLeftCorner(nc, nc);
+    h = w.pH;
+    h.diagonal().array() += shift;
+    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(h);
+    if (llt.info() == Eigen::Success) {
+      h.triangularView<Eigen::Lower>().solveInPlace(w.pgrad);
+      h.triangularView<Eigen::Lower>().transpose().solveInPlace(w.pgrad);
+      break;
+    }
+    shift = shift == 0 ? 1e-6 * hscale : shift * 10;
+    if (attempt == 11) return false;
+  }
+  for (Index j = 0; j < nc; ++j)
+    if (!has_angle(p, w, j)) w.pgrad[j] = 0;
+  const double longest = inf_norm(w.pgrad);
+  if (longest > 0.5) w.pgrad *= 0.5 / longest;  // a quarter turn at most per step
+  const double slope = w.pgrad0.dot(w.pgrad);
+  double t = 1;
+  for (int ls = 0; ls < 6; ++ls, t *= 0.5) {
+    if (solves >= st.polish_max_solves) return false;
+    w.ptheta = w.ptheta0 + t * w.pgrad;
+    w.px_prev = w.px_save;
+    if (!evaluate(p, w, tol, solves)) return false;
+    if (objective_value(w) <= v0 + 1e-4 * t * slope + 1e-14 * (1 + std::abs(v0))) return true;
+  }
+  return false;
+}
+
+// The solution of the piece onto the exact sets, into the splitting copies and multipliers.
+void write_solution(const Problem& p, Workspace& w) {
+  const Index na = w.dims.na, nc = w.dims.nc;
+  w.xhat = w.px;
+  w.y.setZero();
+  w.ys.setZero();
+  Index row = 0;
+  for (Index i = 0; i < na; ++i) {
+    const double lo = p.lambda_a_min[i], hi = p.lambda_a_max[i];
+    if (w.pact[uz(i)] != 0) {
+      w.xhat[i] = w.pact[uz(i)] < 0 ? lo : hi;
+      w.y[i] = w.nu[row++];
+    } else {
+      w.xhat[i] = std::clamp(w.px[i], lo, hi);
+    }
+  }
+  for (Index j = 0; j < nc; ++j) {
+    const Index k = na + 3 * j, r = w.prow[uz(j)];
+    const double mu = p.mu[j];
+    const Eigen::Vector3d s = w.ps.segment<3>(3 * j);
+    switch (w.pmodes[uz(j)]) {
+      case Mode::Break:
+        w.xhat.segment<3>(k).setZero();
+        w.shat.segment<3>(3 * j) = Eigen::Vector3d(s.x(), s.y(), std::max(0.0, s.z()));
+        w.y.segment<3>(k) = w.nu.segment<3>(r);
+        if (w.pcorner[uz(j)] != 0) {
+          w.shat[3 * j + 2] = 0;
+          w.ys[3 * j + 2] = w.nu[r + 3];
+        }
+        break;
+      case Mode::Stick:
+        w.xhat.segment<3>(k) = project_cone(w.px.segment<3>(k), mu);
+        w.shat.segment<3>(3 * j).setZero();
+        w.ys.segment<3>(3 * j) = w.nu.segment<3>(r);
+        break;
+      case Mode::Slide: {
+        const double co = std::cos(w.ptheta[j]), si = std::sin(w.ptheta[j]);
+        const double ln = std::max(0.0, w.px[k + 2]);
+        w.xhat.segment<3>(k) = Eigen::Vector3d(-mu * ln * co, -mu * ln * si, ln);
+        w.y[k] = w.nu[r];
+        w.y[k + 1] = w.nu[r + 1];
+        w.y[k + 2] = mu * (co * w.nu[r] + si * w.nu[r + 1]);
+        w.ys[3 * j + 2] = w.nu[r + 2];
+        if (w.pcorner[uz(j)] != 0) {
+          w.shat.segment<3>(3 * j).setZero();
+          w.ys[3 * j] = w.nu[r + 3];
+          w.ys[3 * j + 1] = w.nu[r + 4];
+        } else if (mu > 0) {
+          const double speed = std::max(0.0, co * s.x() + si * s.y());
+          w.shat.segment<3>(3 * j) = Eigen::Vector3d(speed * co, speed * si, 0);
+          w.ys[3 * j] = -si * w.nu[r + 3];
+          w.ys[3 * j + 1] = co * w.nu[r + 3];
+        } else {
+          w.shat.segment<3>(3 * j) = Eigen::Vector3d(s.x(), s.y(), 0);
+        }
+        break;
+      }
+    }
+    // Zero speed on the cone's boundary is sticking.
+    const bool held = w.pmodes[uz(j)] == Mode::Slide && w.pcorner[uz(j)] != 0;
+    w.modes[uz(j)] = held ? Mode::Stick : w.pmodes[uz(j)];
+  }
+}
+
+}  // namespace
+
+void guess_from_iterate(const Problem& p, Workspace& w) noexcept {
+  const Index na = w.dims.na, nc = w.dims.nc;
+  for (Index i = 0; i < na; ++i) {
+    const double v = w.xhat[i];
+    w.pact[uz(i)] = (bounded_below(p.lambda_a_min[i]) && v <= p.lambda_a_min[i])   ? -1
+                    : (bounded_above(p.lambda_a_max[i]) && v >= p.lambda_a_max[i]) ? 1
+                                                                                   : 0;
+  }
+  for (Index j = 0; j < nc; ++j) {
+    w.pmodes[uz(j)] = w.modes[uz(j)];
+    // A breaking contact projected onto σ̂_N = 0 is at the corner (penetration clipped).
+    w.pcorner[uz(j)] = w.modes[uz(j)] == Mode::Break && w.shat[3 * j + 2] == 0 ? 1 : 0;
+    const Eigen::Vector3d s = w.shat.segment<3>(3 * j), l = w.xhat.segment<3>(na + 3 * j);
+    const double lt = std::hypot(l.x(), l.y());
+    if (w.modes[uz(j)] == Mode::Stick && p.mu[j] > 0 && l.z() > 0 && lt >= p.mu[j] * l.z() * (1 - 1e-9)) {
+      // Sticking on the cone's boundary: the corner of stick and slide.
+      w.pmodes[uz(j)] = Mode::Slide;
+      w.pcorner[uz(j)] = 1;
+      w.ptheta[j] = std::atan2(-l.y(), -l.x());
+      continue;
+    }
+    if (w.modes[uz(j)] != Mode::Slide) continue;
+    if (s.head<2>().squaredNorm() > 0) {
+      w.ptheta[j] = std::atan2(s.y(), s.x());
+    } else if (l.head<2>().squaredNorm() > 0) {
+      w.ptheta[j] = std::atan2(-l.y(), -l.x());
+    }
+  }
+  w.polish_valid = true;
+}
+
+PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcept {
+  PolishOutcome out;
+  const Index n = w.dims.na + 3 * w.dims.nc;
+  if (n == 0 || !w.polish_valid) return out;
+  const double base = n > 0 ? std::max(w.Q0.diagonal().mean(), 1e-300) : 1.0;
+  w.px_prev = w.xhat;
+  Tolerances tol{base, 0, 0, 0, 0};
+  const auto set_tolerances = [&] {
+    const double xs = std::max(inf_norm(w.px_prev), 1e-300);
+    const double ss = std::max(inf_norm(p.g), inf_norm(w.ps));
+    const double gs = std::max(inf_norm(w.q0), base * xs);
+    tol.lambda = st.eps_abs + st.eps_rel * xs;
+    tol.sigma = st.eps_abs + st.eps_rel * ss;
+    tol.rows = 0.1 * std::min(tol.lambda, tol.sigma);
+    tol.grad = st.eps_abs + st.eps_rel * gs;
+  };
+  w.ps.setZero();
+  set_tolerances();
+  bool evaluated = false;
+  while (out.solves < st.polish_max_solves) {
+    if (!evaluated) {
+      if (!evaluate(p, w, tol, out.solves)) break;
+      evaluated = true;
+    }
+    set_tolerances();
+    if (correct_guess(p, w, tol, false) > 0) {
+      evaluated = false;
+      continue;
+    }
+    // Angle stationarity, in units of the objective per radian: compared with the gradient
+    // tolerance times the impulse scale.
+    const double gmax = angle_gradients(p, w);
+    if (gmax <= tol.grad * std::max(inf_norm(w.px), 1e-300) + 1e-14 * std::abs(objective_value(w))) {
+      if (correct_guess(p, w, tol, true) > 0) {
+        evaluated = false;
+        continue;
+      }
+      write_solution(p, w);
+      out.success = true;
+      return out;
+    }
+    if (!angle_newton_step(p, st, w, tol, out.solves)) break;
+  }
+  return out;
+}
+
+double objective_at_copies(Workspace& w) noexcept {
+  w.prhs.noalias() = w.Q0 * w.xhat;
+  return 0.5 * w.xhat.dot(w.prhs) - w.q0.dot(w.xhat);
+}
+
+namespace {
+
+void save_best(Workspace& w) {
+  w.bx = w.xhat;
+  w.bs = w.shat;
+  w.by = w.y;
+  w.bys = w.ys;
+  w.btheta = w.ptheta;
+  std::copy(w.pmodes.begin(), w.pmodes.end(), w.bmodes.begin());
+  std::copy(w.pact.begin(), w.pact.end(), w.bact.begin());
+  std::copy(w.pcorner.begin(), w.pcorner.end(), w.bcorner.begin());
+}
+
+void restore_best(Workspace& w) {
+  w.xhat = w.bx;
+  w.shat = w.bs;
+  w.y = w.by;
+  w.ys = w.bys;
+  w.ptheta = w.btheta;
+  std::copy(w.bmodes.begin(), w.bmodes.end(), w.pmodes.begin());
+  std::copy(w.bmodes.begin(), w.bmodes.end(), w.modes.begin());
+  std::copy(w.bact.begin(), w.bact.end(), w.pact.begin());
+  std::copy(w.bcorner.begin(), w.bcorner.end(), w.pcorner.begin());
+}
+
+// Restores only the guess and the starting point of the next attempt.
+void restore_guess(Workspace& w) {
+  w.xhat = w.bx;
+  w.ptheta = w.btheta;
+  std::copy(w.bmodes.begin(), w.bmodes.end(), w.pmodes.begin());
+  std::copy(w.bact.begin(), w.bact.end(), w.pact.begin());
+  std::copy(w.bcorner.begin(), w.bcorner.end(), w.pcorner.begin());
+}
+
+}  // namespace
+
+namespace {
+
+// Starting angle of a contact switched to sliding: the slip direction of the solution (σ_T, else
+// −λ_T), turned by `turn` of a full circle.
+double slide_start(const Problem& p, const Workspace& w, Index j, double turn) {
+  const Eigen::Vector3d s = w.bs.segment<3>(3 * j), l = w.bx.segment<3>(p.dims().na + 3 * j);
+  double theta0 = 0;
+  if (s.head<2>().squaredNorm() > 0) {
+    theta0 = std::atan2(s.y(), s.x());
+  } else if (l.head<2>().squaredNorm() > 0) {
+    theta0 = std::atan2(-l.y(), -l.x());
+  }
+  return theta0 + 2 * M_PI * turn;
+}
+
+// The alternatives of contact j: (mode, start angle) pairs other than the solution's own piece.
+// Returns their count (at most 2 + directions).
+int alternatives(const Problem& p, const Workspace& w, Index j, int directions, Mode* modes, double* angles) {
+  int n = 0;
+  const Mode current = w.bmodes[uz(j)];
+  for (const Mode alt : {Mode::Stick, Mode::Break, Mode::Slide}) {
+    const bool angled = alt == Mode::Slide && p.mu[j] > 0;
+    if (alt == current && !angled) continue;
+    const int tries = angled ? directions : 1;
+    for (int t = 0; t < tries; ++t) {
+      if (alt == current && t == 0) continue;  // the solution itself
+      modes[n] = alt;
+      angles[n] = alt == Mode::Slide ? slide_start(p, w, j, double(t) / tries) : 0.0;
+      ++n;
+    }
+  }
+  return n;
+}
+
+}  // namespace
+
+bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best, int& solves,
+             int& pieces) noexcept {
+  const Index nc = w.dims.nc;
+  if (nc == 0) return false;
+  save_best(w);
+  bool replaced = false;
+  const int directions = std::clamp(st.explore_directions, 1, 8);
+  constexpr int kMaxAlt = 2 + 8;
+  Mode ma[kMaxAlt], mb[kMaxAlt];
+  double ta[kMaxAlt], tb[kMaxAlt];
+  // Polishes the guess after it was modified; keeps it when it is better.
+  const auto attempt = [&] {
+    w.polish_valid = true;
+    const PolishOutcome po = polish(p, st, w);
+    solves += po.solves;
+    ++pieces;
+    if (!po.success) return false;
+    const double f = objective_at_copies(w);
+    if (f >= f_best - 1e-12 * (1 + std::abs(f_best))) return false;
+    f_best = f;
+    save_best(w);
+    return replaced = true;
+  };
+  const bool pairs = nc >= 2 && nc <= st.explore_pairs_max_contacts;
+  for (Index round = 0; round < 2 * nc + 2; ++round) {
+    bool improved = false;
+    for (Index j = 0; j < nc; ++j) {
+      const int na_j = alternatives(p, w, j, directions, ma, ta);
+      for (int a = 0; a < na_j; ++a) {
+        restore_guess(w);
+        w.pmodes[uz(j)] = ma[a];
+        w.pcorner[uz(j)] = 0;
+        w.ptheta[j] = ta[a];
+        improved |= attempt();
+      }
+    }
+    for (Index j = 0; pairs && j < nc; ++j) {
+      for (Index k = j + 1; k < nc; ++k) {
+        const int nj = alternatives(p, w, j, directions, ma, ta);
+        const int nk = alternatives(p, w, k, directions, mb, tb);
+        for (int a = 0; a < nj; ++a) {
+          for (int b = 0; b < nk; ++b) {
+            restore_guess(w);
+            w.pmodes[uz(j)] = ma[a];
+            w.pcorner[uz(j)] = 0;
+            w.ptheta[j] = ta[a];
+            w.pmodes[uz(k)] = mb[b];
+            w.pcorner[uz(k)] = 0;
+            w.ptheta[k] = tb[b];
+            improved |= attempt();
+          }
+        }
+      }
+    }
+    if (!improved) break;
+  }
+  restore_best(w);
+  w.polish_valid = true;
+  return replaced;
+}
+
+}  // namespace ciid::qpcc::detail

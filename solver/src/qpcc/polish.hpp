@@ -1,0 +1,37 @@
+#pragma once
+// Polish: the QPCC restricted to one piece of its feasible set. With every contact's mode (and a
+// sliding contact's direction angle) and the actuators' active bounds fixed, the problem is an
+// equality-constrained convex QP, solved to full precision by the method of multipliers on a
+// single factorization. An active-set loop corrects the guess when an inequality of the piece is
+// violated, and a Newton iteration on the sliding angles (gradient from the multipliers by the
+// envelope theorem, Hessian by finite differences) makes the result stationary in them too.
+// Internal to ciid::qpcc; real-time safe (works in the Workspace only).
+#include "ciid/qpcc/qpcc.hpp"
+
+namespace ciid::qpcc::detail {
+
+struct PolishOutcome {
+  bool success = false;
+  int solves = 0;
+};
+
+// Sets the guess (w.pmodes, w.ptheta, w.pact) from the splitting copies x̂, σ̂ and w.modes.
+void guess_from_iterate(const Problem& p, Workspace& w) noexcept;
+
+// Runs the polish from the guess in w, starting the multiplier iteration at w.xhat. Needs w.Q0,
+// w.q0, w.G assembled. On success writes the solution to w.xhat, w.shat (exactly on the NCP set
+// and in the box), the multipliers to w.y, w.ys, the modes to w.modes, and keeps the guess
+// (w.polish_valid) for the next warm start. On failure leaves w.xhat, w.shat, w.y, w.ys untouched.
+PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcept;
+
+// Neighbourhood search from the solution in w (x̂, σ̂, y, yσ, modes, with its guess set): polishes
+// every piece one contact's mode away and moves to the best while the objective falls by more
+// than a relative 1e-12. f_best is the objective of the solution in w (+inf if it is not a
+// solution); on return w holds the best found. True when it replaced the solution.
+bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best, int& solves,
+             int& pieces) noexcept;
+
+// ½ x̂ᵀ Q0 x̂ − q0ᵀ x̂ (the objective without its constant) at w.xhat; uses w.prhs as scratch.
+double objective_at_copies(Workspace& w) noexcept;
+
+}  // namespace ciid::qpcc::detail
