@@ -23,9 +23,10 @@ struct Sequence {
   std::vector<Eigen::VectorXd> b, g;
 };
 
-Sequence make_sequence(Eigen::Index na, Eigen::Index nc, Eigen::Index m, int ticks, unsigned seed) {
+Sequence make_sequence(Eigen::Index na, Eigen::Index nc, Eigen::Index m, int ticks, unsigned seed,
+                       bool patch = false) {
   std::mt19937 rng(seed);
-  Sequence s{test::random_problem(rng, na, nc, m, true), {}, {}};
+  Sequence s{patch ? test::patch_problem(rng, nc) : test::random_problem(rng, na, nc, m, true), {}, {}};
   for (int k = 0; k < ticks; ++k) {
     s.b.push_back(s.base.b * (1 + 0.02 * std::sin(0.01 * k)));
     Eigen::VectorXd g = s.base.g;
@@ -35,16 +36,21 @@ Sequence make_sequence(Eigen::Index na, Eigen::Index nc, Eigen::Index m, int tic
   return s;
 }
 
+bool g_polish = false;  // the solver's polish and cold neighbourhood search (off by default)
+
 double pct(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
 }
 
-void report(const char* name, Eigen::Index na, Eigen::Index nc, Eigen::Index m, bool warm, int ticks = 500) {
-  const Sequence seq = make_sequence(na, nc, m, ticks, 1234);
+void report(const char* name, Eigen::Index na, Eigen::Index nc, Eigen::Index m, bool warm, int ticks = 500,
+            bool patch = false) {
+  const Sequence seq = make_sequence(na, nc, m, ticks, 1234, patch);
   Solver solver(seq.base.dims());
   solver.problem = seq.base;
   solver.settings.warm_start = warm;
+  solver.settings.polish = g_polish;
+  solver.settings.explore_cold = g_polish;
   std::vector<double> t, it;
   int solved = 0;
   for (int k = 0; k < ticks; ++k) {
@@ -69,6 +75,7 @@ void BM_Warm(benchmark::State& state) {
   const Sequence seq = make_sequence(na, nc, m, 200, 99);
   Solver solver(seq.base.dims());
   solver.problem = seq.base;
+  solver.settings.polish = state.range(3) != 0;
   std::size_t k = 0;
   for (auto _ : state) {
     solver.problem.b = seq.b[k % seq.b.size()];
@@ -77,22 +84,39 @@ void BM_Warm(benchmark::State& state) {
     ++k;
   }
 }
-BENCHMARK(BM_Warm)->Args({12, 4, 18})->Args({7, 1, 6})->Args({7, 4, 6})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Warm)
+    ->Args({12, 4, 18, 1})
+    ->Args({7, 1, 6, 1})
+    ->Args({7, 4, 6, 1})
+    ->Args({12, 4, 18, 0})
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::printf("QPCC solve (per tick of a slowly varying sequence of 500 problems)\n");
-  for (bool warm : {false, true}) {
-    report("go2 na=12 nc=4", 12, 4, 18, warm);
-    report("panda na=7 nc=1", 7, 1, 6, warm);
-    report("panda na=7 nc=4", 7, 4, 6, warm);
-  }
-  std::printf("\nScaling with the number of contacts (na = 12, m = 18, warm, 200 ticks)\n");
-  for (int nc : {1, 2, 4, 8, 16}) {
-    char name[32];
-    std::snprintf(name, sizeof name, "nc=%d", nc);
-    report(name, 12, nc, 18, true, 200);
+  for (bool polish : {true, false}) {
+    g_polish = polish;
+    std::printf("\n=== %s ===\n",
+                polish ? "polish on (+ cold neighbourhood search)" : "default settings (ALM only)");
+    std::printf("QPCC solve (per tick of a slowly varying sequence of 500 problems)\n");
+    for (bool warm : {false, true}) {
+      report("go2 na=12 nc=4", 12, 4, 18, warm);
+      report("panda na=7 nc=1", 7, 1, 6, warm);
+      report("panda na=7 nc=4", 7, 4, 6, warm);
+    }
+    // Random rows: nc = 16 gives 48 independent-looking contact rows on 15 velocities, sliding sets
+    // no real robot has; the patch problems spread the points over four rigid feet instead.
+    std::printf("\nScaling with the number of contacts (na = 12, m = 18, warm, 200 ticks)\n");
+    for (int nc : {1, 2, 4, 8, 16}) {
+      char name[40];
+      std::snprintf(name, sizeof name, "random nc=%d", nc);
+      report(name, 12, nc, 18, true, 200);
+    }
+    for (int nc : {1, 2, 4, 8, 16}) {
+      char name[40];
+      std::snprintf(name, sizeof name, "4 feet nc=%d", nc);
+      report(name, 12, nc, 18, true, 200, true);
+    }
   }
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();

@@ -115,6 +115,8 @@ struct Tolerances {
 // min ½xᵀQ0x − q0ᵀx s.t. R x = rr by the method of multipliers from w.px_prev; result in w.px,
 // multipliers in w.nu. False when the rows cannot be met (inconsistent piece) or on failure.
 bool solve_rows(Workspace& w, Index ne, const Tolerances& tol) {
+  // More rows than unknowns: only redundant rows could be met; a generic piece like that is empty.
+  if (ne > w.Kp.rows()) return false;
   const double eps = kProx * tol.base;
   for (Index r = 0; r < ne; ++r) {
     const double nrm = w.R.row(r).squaredNorm();
@@ -252,8 +254,11 @@ int correct_guess(const Problem& p, Workspace& w, const Tolerances& tol, bool du
           if (mu > 0 && speed < -tol.sigma) corner = 1, ++changes;
         } else if (dual && co * w.nu[r + 3] + si * w.nu[r + 4] > tol.grad) {
           corner = 0, ++changes;  // speed ≥ 0 is not binding: a plain slide
-        } else if (dual && co * w.nu[r] + si * w.nu[r + 1] > tol.grad) {
-          m = Mode::Stick, corner = 0, ++changes;  // the force wants inside the cone
+        } else if (co * w.nu[r] + si * w.nu[r + 1] > tol.grad) {
+          // The force wants inside the cone: sticking. Checked at any angle (not only stationary
+          // ones): a boundary piece whose force pulls inward is never the optimum, and turning
+          // its angles first only costs solves.
+          m = Mode::Stick, corner = 0, ++changes;
         }
         break;
       }
@@ -582,7 +587,9 @@ bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best,
   Mode ma[kMaxAlt], mb[kMaxAlt];
   double ta[kMaxAlt], tb[kMaxAlt];
   // Polishes the guess after it was modified; keeps it when it is better.
+  const int budget_end = solves + std::max(0, st.explore_max_solves);
   const auto attempt = [&] {
+    if (solves >= budget_end) return false;
     w.polish_valid = true;
     const PolishOutcome po = polish(p, st, w);
     solves += po.solves;

@@ -298,7 +298,8 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   while (!stop) {
     // Scale of the gradient terms for the relative inner tolerance (fixed within the inner loop).
     const double dscale =
-        std::max({inf_norm(w.q0), inf_norm(y), inf_norm(ys) * w.G.cwiseAbs().maxCoeff(), 1e-300});
+        std::max({inf_norm(w.q0), inf_norm(y),
+                  inf_norm(ys) * (w.G.size() > 0 ? w.G.cwiseAbs().maxCoeff() : 0.0), 1e-300});
     int inner = 0;
     for (;;) {
       // (1) Smooth step.

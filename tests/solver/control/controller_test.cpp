@@ -286,7 +286,9 @@ TEST(Controller, DISABLED_ForwardSolveWithTheseTorquesAgrees) {
     t[0].position.z() += 0.02 * u(rng);
     t[0].velocity[2] = 0.2 * u(rng);
     c.reset_warm_start();
-    ASSERT_EQ(c.step(s, t, cmd), StepStatus::kOk) << trial;
+    ASSERT_EQ(c.step(s, t, cmd), StepStatus::kOk)
+        << trial << " " << qpcc::to_string(cmd.diagnostics.solver_status) << " after "
+        << c.results().iterations_inner << " iterations";
     const int nc = cmd.num_contacts;
     if (nc == 0) continue;
     const contact::ContactSet& cs = c.contacts();

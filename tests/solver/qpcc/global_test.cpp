@@ -24,6 +24,8 @@ void run_batch(int nc, int instances, unsigned seed, double required = 0.95) {
     Results r;
     init(p, w, r);
     Settings s;
+    s.polish = true;
+    s.explore_cold = true;
     const Status st = solve(p, s, w, r);
     if (st == Status::Solved) ++solved;
     iters += r.iterations_inner;

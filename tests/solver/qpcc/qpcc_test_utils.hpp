@@ -55,6 +55,59 @@ inline Problem random_problem(std::mt19937& rng, Index na, Index nc, Index m, bo
   return p;
 }
 
+// A quadruped-shaped problem with nc contact points spread over four feet (na = 12 leg joints,
+// nv = 18, m = 18 task rows: base pose and joint posture). Points on one foot move with that rigid
+// foot (v_p = v_o + ω × p), so their rows are redundant but consistent, as on a real robot's
+// contact patch; the velocities g = J_c v_free are consistent too, plus a clearance on the fourth
+// foot (it tends to lift). Used to measure how the solve grows with the number of contacts.
+inline Problem patch_problem(std::mt19937& rng, Index nc) {
+  std::normal_distribution<double> N(0, 1);
+  const Index na = 12, nv = 18, m = 18, ns = 3 * nc;
+  Problem p(Dims{na, nc, m});
+  const auto randm = [&](Index r, Index c) {
+    Eigen::MatrixXd X(r, c);
+    for (Index i = 0; i < r; ++i)
+      for (Index j = 0; j < c; ++j) X(i, j) = N(rng);
+    return X;
+  };
+  const Eigen::MatrixXd L = randm(nv, nv) / std::sqrt(double(nv)) + Eigen::MatrixXd::Identity(nv, nv);
+  const Eigen::MatrixXd Minv = L * L.transpose();
+  Eigen::MatrixXd Ja = Eigen::MatrixXd::Zero(na, nv);
+  Ja.rightCols(na).setIdentity();
+  // 6D Jacobian of each foot: the base and its own three joints.
+  Eigen::MatrixXd Jfoot[4];
+  for (int f = 0; f < 4; ++f) {
+    Jfoot[f] = Eigen::MatrixXd::Zero(6, nv);
+    Jfoot[f].leftCols(6) = Eigen::MatrixXd::Identity(6, 6) + 0.3 * randm(6, 6);
+    Jfoot[f].middleCols(6 + 3 * f, 3) = randm(6, 3);
+  }
+  Eigen::MatrixXd Jc(ns, nv);
+  for (Index i = 0; i < nc; ++i) {
+    const int f = static_cast<int>(i % 4);
+    const Eigen::Vector3d r = 0.02 * Eigen::Vector3d(N(rng), N(rng), 0);
+    Eigen::Matrix3d rx;
+    rx << 0, -r.z(), r.y(), r.z(), 0, -r.x(), -r.y(), r.x(), 0;
+    Jc.middleRows(3 * i, 3) = Jfoot[f].topRows(3) - rx * Jfoot[f].bottomRows(3);
+  }
+  const Eigen::MatrixXd Jt = randm(m, nv);
+  p.A = Jt * Minv * Ja.transpose();
+  p.B = Jt * Minv * Jc.transpose();
+  p.C = Jc * Minv * Ja.transpose();
+  p.D = Jc * Minv * Jc.transpose();
+  const Eigen::VectorXd vfree = randm(nv, 1);
+  p.b = Jt * vfree + randm(m, 1);
+  p.g = Jc * vfree;
+  for (Index i = 0; i < nc; ++i) {
+    p.mu[i] = 0.6;
+    if (i % 4 == 3) p.g[3 * i + 2] += 0.5;
+  }
+  p.Wa.setConstant(1e-2);
+  p.Wc.setConstant(1e-2);
+  p.lambda_a_min.setConstant(-2);
+  p.lambda_a_max.setConstant(2);
+  return p;
+}
+
 inline double objective(const Problem& p, const Eigen::VectorXd& x) {
   const Index na = p.dims().na;
   const Eigen::VectorXd r = p.A * x.head(na) + p.B * x.tail(x.size() - na) + p.b;

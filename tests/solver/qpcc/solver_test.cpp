@@ -250,6 +250,19 @@ TEST(QpccSolve, WarmStartNeedsMarkedlyFewerIterations) {
   EXPECT_GE(warm_solved, cold_solved);
 }
 
+// No contacts: a box-constrained least squares, min ½‖λa + b‖² with λa ≤ 2: the clamp of −b.
+TEST(QpccSolve, NoContactsIsABoxedLeastSquares) {
+  Problem p(Dims{2, 0, 2});
+  p.A.setIdentity();
+  p.b << -1, -3;
+  p.lambda_a_max.setConstant(2);
+  const Results r = solve_once(p, tight());
+  ASSERT_EQ(r.status, Status::Solved);
+  EXPECT_NEAR(r.lambda_a[0], 1.0, 1e-9);
+  EXPECT_EQ(r.lambda_a[1], 2.0);
+  EXPECT_NEAR(r.objective, 0.5, 1e-9);
+}
+
 TEST(QpccSolve, BadInputGivesAStatusNeverNaN) {
   std::mt19937 rng(9);
   const Problem good = test::random_problem(rng, 2, 1, 3, true);
@@ -327,12 +340,15 @@ TEST(QpccSolve, IllConditionedInputStaysFinite) {
   EXPECT_TRUE(r.lambda_c.allFinite());
 }
 
-TEST(QpccSolve, NoAllocationAcross10000Solves) {
+void no_allocation_across_10000_solves(bool polish) {
   std::mt19937 rng(12);
   const Problem base = test::random_problem(rng, 12, 4, 18, true);
   Solver solver(base.dims());
-  solver.problem = base;  // same sizes: no reallocation from here on
+  solver.settings.polish = polish;
+  solver.settings.explore_cold = polish;
+  solver.problem = base;                  // same sizes: no reallocation from here on
   const VectorXd b0 = base.b, g0 = base.g;
+  solver.reset_warm_start();
   solver.solve();  // first solve outside the counted region is not needed, but shows the steady state
   int solved = 0;
   ciid::test::AllocationScope scope;
@@ -342,11 +358,49 @@ TEST(QpccSolve, NoAllocationAcross10000Solves) {
     solver.problem.b = b0 * (1 + 1e-3 * std::sin(1e-3 * k));
     solver.problem.g = g0;
     solver.problem.g[2] += 1e-4 * std::cos(1e-3 * k);
+    if (polish && k % 1000 == 0) solver.reset_warm_start();  // cold: the neighbourhood search too
     solved += solver.solve() == Status::Solved;
   }
   Eigen::internal::set_is_malloc_allowed(true);
   EXPECT_EQ(scope.count(), 0u);
   EXPECT_GT(solved, 0);
+}
+
+TEST(QpccSolve, NoAllocationAcross10000Solves) { no_allocation_across_10000_solves(false); }
+TEST(QpccSolve, NoAllocationAcross10000PolishedSolves) { no_allocation_across_10000_solves(true); }
+
+// Polish on: the same sequence as above, warm, reaches the same optima as the ALM alone (where
+// both solve), needs no ALM iteration on most ticks, and every result is NCP-feasible.
+TEST(QpccSolve, PolishedWarmStartMatchesTheAlmAndSkipsItsIterations) {
+  std::mt19937 rng(8);
+  Problem base = test::random_problem(rng, 3, 2, 4, true);
+  Problem p = base;
+  Workspace pw, aw;
+  Results pr, ar;
+  init(p, pw, pr);
+  init(p, aw, ar);
+  Settings ps, as;
+  ps.polish = true;
+  int polished = 0, zero_iter = 0, compared = 0;
+  for (int k = 0; k < 200; ++k) {
+    p.b = base.b * (1 + 0.05 * std::sin(0.01 * k));
+    p.g = base.g + 0.01 * std::sin(0.02 * k) * VectorXd::Ones(p.g.size());
+    ASSERT_EQ(solve(p, ps, pw, pr), Status::Solved) << k;
+    polished += pr.polished;
+    zero_iter += pr.iterations_inner == 0;
+    EXPECT_LE(pr.complementarity, 1e-9 * (1 + pr.lambda_c.lpNorm<Eigen::Infinity>())) << k;
+    EXPECT_LE(pr.primal_residual, 1e-8) << k;
+    EXPECT_LE(pr.dual_residual, 1e-5) << k;
+    if (solve(p, as, aw, ar) == Status::Solved) {
+      ++compared;
+      EXPECT_NEAR(pr.objective, ar.objective, 1e-6 * (1 + std::abs(ar.objective))) << k;
+    }
+  }
+  std::printf("polished %d/200, no ALM iteration on %d, compared with the ALM on %d\n", polished, zero_iter,
+              compared);
+  EXPECT_GE(polished, 190);
+  EXPECT_GE(zero_iter, 150);
+  EXPECT_GE(compared, 150);
 }
 
 }  // namespace

@@ -114,7 +114,10 @@ struct Settings {
   // contact), solved to full precision by a few linear solves. It is tried first from the warm
   // start's modes, then from the augmented-Lagrangian iterate once its modes have been stable for
   // polish_stable_iter inner iterations (and again after doubling that count on failure).
-  bool polish = true;
+  // Off by default for now: it finds the QPCC's optimum exactly, and on the shipped Go2 standing
+  // controller that optimum lets lightly loaded feet slide or lift (the controllers and scenarios
+  // were tuned on the unpolished iterate); enable it once the controllers are retuned.
+  bool polish = false;
   int polish_stable_iter = 4;
   int polish_max_solves = 40;  // linear solves (factorizations) per polish attempt
   // Neighbourhood search after a solve: from the solution found, polish every piece that differs
@@ -122,12 +125,13 @@ struct Settings {
   // while it improves. It finds the global optimum far more often (the problem is nonconvex) at
   // the price of 2-6 polishes per contact. Cold solves (first tick, after a reset) only by
   // default: a warm start tracks the previous tick's optimum.
-  bool explore_cold = true;
+  bool explore_cold = false;
   bool explore_warm = false;
   int explore_directions = 8;  // starting angles tried for a contact switched to sliding
   // Also polish the pieces two contacts' modes away, when there are at most this many contacts
   // (the pairs grow as nc², each with up to 16 starts).
   int explore_pairs_max_contacts = 2;
+  int explore_max_solves = 400;  // factorization budget of one search (bounds a cold solve's time)
 };
 
 // Everything solve() needs besides the Problem, sized by init(). Its members are the solver's
