@@ -63,7 +63,10 @@ TEST(ScenarioProcesses, Go2PushBetweenCiiddAndCiidSimWithinBoundsAndRepeatable) 
     for (std::size_t c = 0; c < head.size(); ++c) {
       const std::string& n = head[c];
       // Wall-clock measurements and publication stamps differ between runs; nothing else may.
-      if (n == "stamp_ns" || n == "solve_time_us" || n == "tick_duration_us" || n == "wakeup_latency_us")
+      // seq counts every trace the daemon published, including those sent while it waited for the
+      // simulator before the first lockstep tick (a wall-clock amount); the tick column aligns rows.
+      if (n == "seq" || n == "stamp_ns" || n == "solve_time_us" || n == "tick_duration_us" ||
+          n == "wakeup_latency_us")
         continue;
       ASSERT_EQ(ra[r][c], rb[r][c]) << n << " at row " << r;
     }
