@@ -191,10 +191,10 @@ bool evaluate(const Problem& p, Workspace& w, const Tolerances& tol, int& solves
   return true;
 }
 
-// Uses w.prhs as scratch (it is rebuilt by every solve).
-double objective_value(Workspace& w) {
-  w.prhs.noalias() = w.Q0 * w.px;
-  return 0.5 * w.px.dot(w.prhs) - w.q0.dot(w.px);
+// ½ xᵀ Q0 x − q0ᵀ x; uses w.prhs as scratch (it is rebuilt by every solve), so x must not be it.
+double objective_of(Workspace& w, const Eigen::VectorXd& x) {
+  w.prhs.noalias() = w.Q0 * x;
+  return 0.5 * x.dot(w.prhs) - w.q0.dot(x);
 }
 
 // Active-set corrections; returns how many were made. Primal ones (an inequality of the piece
@@ -304,7 +304,7 @@ bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const
   w.px_save = w.px;
   w.pgrad0 = w.pgrad;
   w.ptheta0 = w.ptheta;
-  const double v0 = objective_value(w);
+  const double v0 = objective_of(w, w.px);
   // Hessian columns over the sliding contacts (the others get an identity row).
   w.pH.setZero();
   for (Index a = 0; a < nc; ++a) {
@@ -351,9 +351,17 @@ bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const
     w.ptheta = w.ptheta0 + t * w.pgrad;
     w.px_prev = w.px_save;
     if (!evaluate(p, w, tol, solves)) return false;
-    if (objective_value(w) <= v0 + 1e-4 * t * slope + 1e-14 * (1 + std::abs(v0))) return true;
+    if (objective_of(w, w.px) <= v0 + 1e-4 * t * slope + 1e-14 * (1 + std::abs(v0))) return true;
   }
   return false;
+}
+
+// w.modes from the guess: zero speed on the cone's boundary (a held slide) is sticking.
+void set_reported_modes(Workspace& w) {
+  for (std::size_t j = 0; j < w.pmodes.size(); ++j) {
+    const bool held = w.pmodes[j] == Mode::Slide && w.pcorner[j] != 0;
+    w.modes[j] = held ? Mode::Stick : w.pmodes[j];
+  }
 }
 
 // The solution of the piece onto the exact sets, into the splitting copies and multipliers.
@@ -414,10 +422,8 @@ void write_solution(const Problem& p, Workspace& w) {
         break;
       }
     }
-    // Zero speed on the cone's boundary is sticking.
-    const bool held = w.pmodes[uz(j)] == Mode::Slide && w.pcorner[uz(j)] != 0;
-    w.modes[uz(j)] = held ? Mode::Stick : w.pmodes[uz(j)];
   }
+  set_reported_modes(w);
 }
 
 }  // namespace
@@ -485,7 +491,7 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
     // Angle stationarity, in units of the objective per radian: compared with the gradient
     // tolerance times the impulse scale.
     const double gmax = angle_gradients(p, w);
-    if (gmax <= tol.grad * std::max(inf_norm(w.px), 1e-300) + 1e-14 * std::abs(objective_value(w))) {
+    if (gmax <= tol.grad * std::max(inf_norm(w.px), 1e-300) + 1e-14 * std::abs(objective_of(w, w.px))) {
       if (correct_guess(p, w, tol, true) > 0) {
         evaluated = false;
         continue;
@@ -499,10 +505,7 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
   return out;
 }
 
-double objective_at_copies(Workspace& w) noexcept {
-  w.prhs.noalias() = w.Q0 * w.xhat;
-  return 0.5 * w.xhat.dot(w.prhs) - w.q0.dot(w.xhat);
-}
+double objective_at_copies(Workspace& w) noexcept { return objective_of(w, w.xhat); }
 
 namespace {
 
@@ -517,18 +520,6 @@ void save_best(Workspace& w) {
   std::copy(w.pcorner.begin(), w.pcorner.end(), w.bcorner.begin());
 }
 
-void restore_best(Workspace& w) {
-  w.xhat = w.bx;
-  w.shat = w.bs;
-  w.y = w.by;
-  w.ys = w.bys;
-  w.ptheta = w.btheta;
-  std::copy(w.bmodes.begin(), w.bmodes.end(), w.pmodes.begin());
-  std::copy(w.bmodes.begin(), w.bmodes.end(), w.modes.begin());
-  std::copy(w.bact.begin(), w.bact.end(), w.pact.begin());
-  std::copy(w.bcorner.begin(), w.bcorner.end(), w.pcorner.begin());
-}
-
 // Restores only the guess and the starting point of the next attempt.
 void restore_guess(Workspace& w) {
   w.xhat = w.bx;
@@ -536,6 +527,15 @@ void restore_guess(Workspace& w) {
   std::copy(w.bmodes.begin(), w.bmodes.end(), w.pmodes.begin());
   std::copy(w.bact.begin(), w.bact.end(), w.pact.begin());
   std::copy(w.bcorner.begin(), w.bcorner.end(), w.pcorner.begin());
+}
+
+// The whole best solution: guess, copies, multipliers and the modes it reports.
+void restore_best(Workspace& w) {
+  restore_guess(w);
+  w.shat = w.bs;
+  w.y = w.by;
+  w.ys = w.bys;
+  set_reported_modes(w);
 }
 
 }  // namespace

@@ -143,8 +143,15 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
       y.noalias() += w.pen.cwiseProduct(x - xh);
       ys.noalias() += w.rho_v.cwiseProduct(s - sh);
     }
+    // The next warm start's polish guess (and the search's start): this solution's active set.
+    if (!polished) {
+      if (st.polish) {
+        detail::guess_from_iterate(p, w);
+      } else {
+        w.polish_valid = false;
+      }
+    }
     if (st.polish && (warm_entry ? st.explore_warm : st.explore_cold)) {
-      if (!polished) detail::guess_from_iterate(p, w);
       double f =
           status == Status::Solved ? detail::objective_at_copies(w) : std::numeric_limits<double>::infinity();
       if (detail::explore(p, st, w, f, r.polish_solves, r.explored)) {
@@ -192,8 +199,6 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
     r.rho = ns > 0 ? w.rho_v.maxCoeff() : 0;
     if (!std::isfinite(r.objective) || !r.sigma.allFinite() || !std::isfinite(r.complementarity))
       return fail(Status::NumericalFailure);
-    // The next warm start's polish guess: this solution's active set.
-    if (!polished) detail::guess_from_iterate(p, w);
     w.warm_valid = true;
     r.status = status;
     r.solve_time_us = elapsed_us();
