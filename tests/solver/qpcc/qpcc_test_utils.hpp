@@ -15,6 +15,22 @@ namespace ciid::qpcc::test {
 
 using Eigen::Index;
 
+// An r × c matrix of draws from N (passed in, so that callers keep one stream of draws).
+inline Eigen::MatrixXd gaussian_matrix(std::mt19937& rng, std::normal_distribution<double>& N, Index r,
+                                       Index c) {
+  Eigen::MatrixXd X(r, c);
+  for (Index i = 0; i < r; ++i)
+    for (Index j = 0; j < c; ++j) X(i, j) = N(rng);
+  return X;
+}
+
+// A well-conditioned SPD stand-in for M⁻¹: L Lᵀ with L = I + G/√nv.
+inline Eigen::MatrixXd random_inverse_mass(std::mt19937& rng, std::normal_distribution<double>& N, Index nv) {
+  const Eigen::MatrixXd L =
+      gaussian_matrix(rng, N, nv, nv) / std::sqrt(double(nv)) + Eigen::MatrixXd::Identity(nv, nv);
+  return L * L.transpose();
+}
+
 // A random problem: D = J Jᵀ (a Delassus-like PSD matrix), C = J M⁻¹ Jaᵀ-like, tasks through a
 // random Jacobian, positive regularization so each mode's subproblem is strictly convex.
 inline Problem random_problem(std::mt19937& rng, Index na, Index nc, Index m, bool box) {
@@ -22,15 +38,9 @@ inline Problem random_problem(std::mt19937& rng, Index na, Index nc, Index m, bo
   std::uniform_real_distribution<double> U(0, 1);
   Problem p(Dims{na, nc, m});
   const Index ns = 3 * nc, nv = na + 3;
-  const auto randm = [&](Index r, Index c) {
-    Eigen::MatrixXd X(r, c);
-    for (Index i = 0; i < r; ++i)
-      for (Index j = 0; j < c; ++j) X(i, j) = N(rng);
-    return X;
-  };
+  const auto randm = [&](Index r, Index c) { return gaussian_matrix(rng, N, r, c); };
   // Generalized velocities nv; M⁻¹ = L Lᵀ; Jc (ns × nv), Ja (na × nv), task J (m × nv).
-  const Eigen::MatrixXd L = randm(nv, nv) / std::sqrt(double(nv)) + Eigen::MatrixXd::Identity(nv, nv);
-  const Eigen::MatrixXd Minv = L * L.transpose();
+  const Eigen::MatrixXd Minv = random_inverse_mass(rng, N, nv);
   const Eigen::MatrixXd Jc = randm(ns, nv), Ja = randm(na, nv), Jt = randm(m, nv);
   p.A = Jt * Minv * Ja.transpose();
   p.B = Jt * Minv * Jc.transpose();
@@ -64,14 +74,8 @@ inline Problem patch_problem(std::mt19937& rng, Index nc) {
   std::normal_distribution<double> N(0, 1);
   const Index na = 12, nv = 18, m = 18, ns = 3 * nc;
   Problem p(Dims{na, nc, m});
-  const auto randm = [&](Index r, Index c) {
-    Eigen::MatrixXd X(r, c);
-    for (Index i = 0; i < r; ++i)
-      for (Index j = 0; j < c; ++j) X(i, j) = N(rng);
-    return X;
-  };
-  const Eigen::MatrixXd L = randm(nv, nv) / std::sqrt(double(nv)) + Eigen::MatrixXd::Identity(nv, nv);
-  const Eigen::MatrixXd Minv = L * L.transpose();
+  const auto randm = [&](Index r, Index c) { return gaussian_matrix(rng, N, r, c); };
+  const Eigen::MatrixXd Minv = random_inverse_mass(rng, N, nv);
   Eigen::MatrixXd Ja = Eigen::MatrixXd::Zero(na, nv);
   Ja.rightCols(na).setIdentity();
   // 6D Jacobian of each foot: the base and its own three joints.

@@ -220,6 +220,13 @@ TEST(QpccSolve, PandaLikeSandingSlidesAlongTheTask) {
   EXPECT_NEAR(r.objective, opt, 1e-6 * std::abs(opt));
 }
 
+// Tick k of a slowly varying sequence around base: targets and drift, as from one 1 kHz tick to
+// the next.
+void set_tick(Problem& p, const Problem& base, int k) {
+  p.b = base.b * (1 + 0.05 * std::sin(0.01 * k));
+  p.g = base.g + 0.01 * std::sin(0.02 * k) * VectorXd::Ones(p.g.size());
+}
+
 TEST(QpccSolve, WarmStartNeedsMarkedlyFewerIterations) {
   std::mt19937 rng(8);
   Problem base = test::random_problem(rng, 3, 2, 4, true);
@@ -233,9 +240,7 @@ TEST(QpccSolve, WarmStartNeedsMarkedlyFewerIterations) {
   long warm_it = 0, cold_it = 0;
   int warm_solved = 0, cold_solved = 0;
   for (int k = 0; k < 200; ++k) {
-    // Slowly varying targets and drift, as from one 1 kHz tick to the next.
-    p.b = base.b * (1 + 0.05 * std::sin(0.01 * k));
-    p.g = base.g + 0.01 * std::sin(0.02 * k) * VectorXd::Ones(p.g.size());
+    set_tick(p, base, k);
     warm_solved += solve(p, warm_s, warm_w, warm_r) == Status::Solved;
     cold_solved += solve(p, cold_s, cold_w, cold_r) == Status::Solved;
     warm_it += warm_r.iterations_inner;
@@ -346,7 +351,7 @@ void no_allocation_across_10000_solves(bool polish) {
   Solver solver(base.dims());
   solver.settings.polish = polish;
   solver.settings.explore_cold = polish;
-  solver.problem = base;                  // same sizes: no reallocation from here on
+  solver.problem = base;  // same sizes: no reallocation from here on
   const VectorXd b0 = base.b, g0 = base.g;
   solver.reset_warm_start();
   solver.solve();  // first solve outside the counted region is not needed, but shows the steady state
@@ -383,8 +388,7 @@ TEST(QpccSolve, PolishedWarmStartMatchesTheAlmAndSkipsItsIterations) {
   ps.polish = true;
   int polished = 0, zero_iter = 0, compared = 0;
   for (int k = 0; k < 200; ++k) {
-    p.b = base.b * (1 + 0.05 * std::sin(0.01 * k));
-    p.g = base.g + 0.01 * std::sin(0.02 * k) * VectorXd::Ones(p.g.size());
+    set_tick(p, base, k);
     ASSERT_EQ(solve(p, ps, pw, pr), Status::Solved) << k;
     polished += pr.polished;
     zero_iter += pr.iterations_inner == 0;
