@@ -115,6 +115,9 @@ void run_record(const RecordArgs& a) {
       continue;
     }
     if (rows == 0) {
+      if (t.lockstep() != 0 && t.tick() != 0)
+        std::cerr << "ciid record: warning: joined the lockstep run at tick " << t.tick() << ": ticks 0-"
+                  << t.tick() - 1 << " are not in the file\n";
       shape = {t.n_joints(), t.n_tasks(), t.n_contacts()};
       first_stamp = t.header().stamp_ns();
       write_header(out, shape);

@@ -29,6 +29,9 @@ using namespace ciid::daemon;
 
 namespace {
 
+// Lockstep start: how long the matched trace readers get to match the daemon's writer in turn.
+constexpr std::chrono::milliseconds kTraceReaderSettle{1000};
+
 std::string status_line(const DaemonCore& core, const LoopRunner& loop) {
   const CoreDiagnostics d = core.diagnostics();
   const LoopStats s = loop.stats();
@@ -146,6 +149,10 @@ int run(const DaemonConfig& cfg) {
         return 1;
       }
     }
+    // The writer sees a reader match before that reader has matched the writer (the two sides
+    // discover each other separately); traces sent in between are dropped by the reader, which
+    // cost a loaded CI run its first 4 ticks. Give the readers' side time to match too.
+    if (cfg.lockstep.trace_readers > 0 && signals.wait(kTraceReaderSettle) != 0) return 0;
   }
 #endif
   LoopRunner loop(ls, core, sync);
