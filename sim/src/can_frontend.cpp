@@ -8,6 +8,7 @@
 #include "ciid/common/config_error.hpp"
 #include "ciid/hw/config.hpp"
 #include "ciid/hw/emulated_motor.hpp"
+#include "ciid/hw/mit_protocol.hpp"
 
 namespace ciid::sim {
 
@@ -46,6 +47,8 @@ CanFrontend::CanFrontend(const dynamics::Model& model, const std::filesystem::pa
     bad_id_.push_back(bad);
   }
   motor_faults_.resize(robot_->motor_count());
+  commands_in_.assign(robot_->motor_count(), 0);
+  commands_mark_.assign(robot_->motor_count(), 0);
   bus_faults_.resize(nb);
   bus_prev_.resize(nb);
 
@@ -79,6 +82,14 @@ CanFrontend::CanFrontend(const dynamics::Model& model, const std::filesystem::pa
 CanFrontend::~CanFrontend() = default;
 
 std::size_t CanFrontend::motor_count() const noexcept { return robot_->motor_count(); }
+
+bool CanFrontend::every_motor_commanded() const noexcept {
+  for (std::size_t m = 0; m < commands_in_.size(); ++m)
+    if (commands_in_[m] == commands_mark_[m]) return false;
+  return true;
+}
+
+void CanFrontend::mark_commands() noexcept { commands_mark_ = commands_in_; }
 
 void CanFrontend::set_state(const Eigen::VectorXd& q, const Eigen::VectorXd& v) noexcept {
   const int nj = static_cast<int>(motor_of_joint_.size());
@@ -160,6 +171,12 @@ void CanFrontend::service_bus(std::size_t b, std::int64_t now_ns) noexcept {
     std::size_t nr = 0;
     for (std::size_t k = 0; k < n; ++k) {
       if (status[k] != hw::ReadStatus::frame) continue;
+      {
+        const std::uint32_t cid = in[k].id & 0x7FFu;
+        hw::mit::Special special;
+        if (in[k].id == cid && by_id_[b][cid] >= 0 && !hw::mit::is_special(in[k], special))
+          ++commands_in_[bus_first_motor_[b] + static_cast<std::size_t>(by_id_[b][cid])];
+      }
       // Bus-off: the host's controller is off the bus, so its frames never reach the drivers.
       if (bus_faults_[b].bus_off) {
         ++counters_.frames_bus_off;

@@ -55,6 +55,11 @@ class CanFrontend {
   // The drivers' joint torques now (n_joints): zero while disabled or timed out. RT-safe.
   void torque(std::int64_t now_ns, Eigen::VectorXd& tau) const noexcept;
   std::uint64_t frames_handled() const noexcept { return frames_; }
+  // Lockstep: true when every motor's socket has delivered a command frame (not a special frame)
+  // since the last mark_commands(), whatever an injected fault then did with it. The simulator
+  // steps only after that, so the torque of tick k is always tick k's command. RT-safe.
+  bool every_motor_commanded() const noexcept;
+  void mark_commands() noexcept;
   const CanFaultCounters& fault_counters() const noexcept { return counters_; }
   hw::EmulatedRobot& robot() noexcept { return *robot_; }
   std::size_t motor_count() const noexcept;
@@ -85,9 +90,10 @@ class CanFrontend {
   std::vector<FaultRng> rngs_;  // one per entry of faults_
   std::vector<MotorFaults> motor_faults_;
   std::vector<BusFaults> bus_faults_, bus_prev_;
-  std::vector<std::size_t> bus_first_motor_;            // global index of each bus's motor 0
-  std::vector<std::array<std::int16_t, 0x800>> by_id_;  // per bus: CAN id -> local motor index
-  std::vector<std::uint8_t> bad_id_;                    // per bus: a motor id no motor has
+  std::vector<std::size_t> bus_first_motor_;                // global index of each bus's motor 0
+  std::vector<std::array<std::int16_t, 0x800>> by_id_;      // per bus: CAN id -> local motor index
+  std::vector<std::uint8_t> bad_id_;                        // per bus: a motor id no motor has
+  std::vector<std::uint64_t> commands_in_, commands_mark_;  // per motor, see every_motor_commanded()
   CanFaultCounters counters_;
 };
 

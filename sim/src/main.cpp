@@ -32,7 +32,8 @@ int run_realtime_mode(const ciid::sim::OfflineOptions& o, double duration, bool 
     const ciid::sim::RealtimeReport rep = ciid::sim::run_realtime(r, g_stop);
     if (lockstep) {
       std::cerr << "ciid-sim: lockstep: " << rep.ticks << " ticks (" << rep.steps << " steps) in "
-                << rep.wall_time_s << " s, " << rep.state_resends << " states sent again while waiting"
+                << rep.wall_time_s << " s, " << rep.state_resends << " states sent again while waiting, "
+                << rep.can_commands_missing << " ticks without every CAN command"
                 << (rep.lockstep_gave_up ? ", gave up: no command within --lockstep-timeout" : "") << "\n";
       return rep.steps_failed > 0 || rep.lockstep_gave_up ? 1 : 0;
     }

@@ -113,6 +113,8 @@ namespace {
 // While waiting for a command the state of the current tick is sent again this often: a sample
 // written before the daemon's reader matched is gone (volatile), and the daemon skips repeats.
 constexpr std::int64_t kResendNs = 100'000'000;
+// Lockstep over CAN: the longest wait, after the tick marker, for a tick's command frames.
+constexpr std::int64_t kCanFramesWaitNs = 20'000'000;
 
 // can: the motors on CAN. The DDS command is then only the daemon's tick marker: the drivers
 // answer the frames while the simulator waits for it and hold the torque it steps with, and the
@@ -157,7 +159,21 @@ RealtimeReport run_lockstep(const RealtimeOptions& opt, const Scene& scene, Simu
       next_resend = now + kResendNs;
       continue;
     }
-    if (can) can->service(driver_clock());  // frames sent just before the marker
+    if (can) {
+      // The frames of this tick went out before the marker, but the marker can still overtake
+      // them (vcan hands the delivery to the receive softirq, which a loaded kernel defers to
+      // ksoftirqd). Stepping before they arrived would apply the previous tick's torque and answer
+      // them a tick late: wait for every motor's command, bounded on the wall clock.
+      can->service(driver_clock());
+      const std::int64_t give_up = now_ns() + kCanFramesWaitNs;
+      while (!can->every_motor_commanded() && now_ns() < give_up) {
+        const timespec ts{0, 20'000};
+        nanosleep(&ts, nullptr);
+        can->service(driver_clock());
+      }
+      if (!can->every_motor_commanded()) ++r.can_commands_missing;
+      can->mark_commands();
+    }
     for (std::int64_t s = 0; s < steps_per_tick; ++s) {
       if (can)
         can->torque(driver_clock(), tau);

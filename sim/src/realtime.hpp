@@ -42,9 +42,10 @@ struct RealtimeReport {
   std::uint64_t commands_applied = 0;  // steps that applied a fresh (non-timed-out) command
   std::uint64_t command_timeouts = 0;  // steps at zero torque because the command was too old
   std::uint64_t steps_failed = 0;
-  std::uint64_t ticks = 0;          // lockstep: daemon ticks answered
-  std::uint64_t state_resends = 0;  // lockstep: states sent again while waiting for a command
-  bool lockstep_gave_up = false;    // lockstep: lockstep_timeout passed without a command
+  std::uint64_t ticks = 0;                 // lockstep: daemon ticks answered
+  std::uint64_t state_resends = 0;         // lockstep: states sent again while waiting for a command
+  bool lockstep_gave_up = false;           // lockstep: lockstep_timeout passed without a command
+  std::uint64_t can_commands_missing = 0;  // lockstep over CAN: ticks stepped without every motor's frame
   double wall_time_s = 0.0;
 };
 

@@ -327,6 +327,8 @@ TEST(DdsIo, CanModeTakesTheBaseFromTheBaseStateTopicAndDropsAStaleOne) {
   b.base().orientation()[3] = 1.0;
   b.base().angular_velocity()[0] = 0.2;
   // Best effort: the writer may match the reader a little after the reader matched it.
+  // The base handed to a tick is the one read at the tick before (aligned with the joint state,
+  // which comes from the replies to the previous tick's frames): one read later than it arrived.
   ASSERT_TRUE(eventually([&] {
     pub.write(b);
     io.read(2, s);
@@ -335,9 +337,11 @@ TEST(DdsIo, CanModeTakesTheBaseFromTheBaseStateTopicAndDropsAStaleOne) {
   EXPECT_EQ(s.base_q[2], 0.31);
   EXPECT_EQ(s.base_v[3], 0.2);
   EXPECT_EQ(s.q[0], 0.4);
-  // The estimator stops: past the deadline (50 ms here) the base is no longer valid.
+  // The estimator stops: past the deadline (50 ms here) the base is no longer valid, from the
+  // tick after the one that found it too old.
   std::this_thread::sleep_for(80ms);
   io.read(3, s);
+  io.read(4, s);
   EXPECT_FALSE(s.base_valid);
 }
 

@@ -9,6 +9,9 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
   target_compile_definitions(test_integration_lockstep_dds PRIVATE ${CIID_INTEGRATION_PATHS})
   add_dependencies(test_integration_lockstep_dds ciidd ciid-sim ciid)
 
+  # The CAN data path (MIT encoding, reply lag) in one process on the host: no vcan needed.
+  ciid_add_test(NAME test_integration_can_path SOURCES can_path_test.cpp LIBS ciid::daemon ciid::sim TIMEOUT 600)
+
   # Needs vcan0..vcan3; by hand: scripts/run-can-tests.sh build/tests/integration/test_integration_lockstep_can
   # Not in CTest yet: over CAN the two runs are not identical (first difference at tick 26, solver
   # outer iterations) and the Go2 does not stand (docs/daemon.md, lockstep over CAN).

@@ -1,5 +1,6 @@
 #include "ciid/daemon/can_io.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <map>
 
@@ -8,6 +9,9 @@
 namespace ciid::daemon {
 
 namespace {
+// Lockstep: longest wait for the replies of the previous tick (wall clock); see read().
+constexpr std::int64_t kLockstepReplyWaitNs = 20'000'000;
+
 hw::Clock::time_point at(std::int64_t ns) noexcept {
   return hw::Clock::time_point(std::chrono::duration_cast<hw::Clock::duration>(std::chrono::nanoseconds(ns)));
 }
@@ -77,7 +81,11 @@ CanIo::CanIo(std::unique_ptr<hw::MotorSystem> sys, std::vector<std::size_t> inde
 
 void CanIo::read(std::int64_t now_ns, RobotState& s) noexcept {
   now_ns_ = lockstep_ ? monotonic_now_ns() : now_ns;
-  sys_->collect_replies(at(now_ns_ + reply_timeout_ns_));
+  // Lockstep: the simulator answered these frames before it stepped, so they are normally queued
+  // already; a loaded kernel may still be delivering them, and a reply taken one tick late would
+  // make the run depend on timing. Wait longer (returns as soon as every motor answered).
+  sys_->collect_replies(
+      at(now_ns_ + (lockstep_ ? std::max(reply_timeout_ns_, kLockstepReplyWaitNs) : reply_timeout_ns_)));
   bool all = true;
   for (std::size_t i = 0; i < index_.size(); ++i) {
     const hw::JointState& st = sys_->state(index_[i]);

@@ -17,6 +17,7 @@
 // Lockstep (options.lockstep, docs/daemon.md "Lockstep"): state/base state and command are
 // RELIABLE (QoS class diagnostics: a lost sample would stall the pair), the command carries its
 // tick, and wait_for_tick() blocks the loop (futex, bounded) until the state of that tick came.
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -92,6 +93,14 @@ class DdsIo final : public RobotIo, public LockstepSync {
 
 // io.mode can: the motors from CanIo, the rest (base, targets, mode, trace) from DdsIo. In
 // lockstep DdsIo also sends the command (the tick marker) and is the LockstepSync (base state).
+//
+// Time alignment: the joint state of tick k comes from the replies to tick k-1's frames, i.e. the
+// drivers sampled it when those frames went out, at the end of tick k-1. The base state handed to
+// the tick is therefore the one read at tick k-1 (the freshest when those frames left), not the
+// one read now: a base one tick newer than the joints is an inconsistent state (the feet seem to
+// move by a tick of base motion), and the QPCC controller answers it with saturated torques (the
+// Go2 falls; tests/integration/can_path_test.cpp). In lockstep the two are then exactly the same
+// simulator instant. Tick 0 has no base (no frames went out before it).
 class CanDdsIo final : public RobotIo {
  public:
   CanDdsIo(std::unique_ptr<RobotIo> can, std::unique_ptr<DdsIo> dds)
@@ -99,6 +108,9 @@ class CanDdsIo final : public RobotIo {
   void read(std::int64_t now_ns, RobotState& s) noexcept override {
     can_->read(now_ns, s);
     dds_->read(now_ns, s);  // without joint I/O: the base only (and the tick count)
+    std::swap(held_.q, s.base_q);
+    std::swap(held_.v, s.base_v);
+    std::swap(held_.valid, s.base_valid);
   }
   // CAN first: in lockstep the DDS command is the marker after which the simulator steps.
   void write(std::span<const JointCommand> c, bool enable, Mode mode) noexcept override {
@@ -113,6 +125,11 @@ class CanDdsIo final : public RobotIo {
  private:
   std::unique_ptr<RobotIo> can_;
   std::unique_ptr<DdsIo> dds_;
+  struct {
+    std::array<double, 7> q{0, 0, 0, 0, 0, 0, 1};
+    std::array<double, 6> v{};
+    bool valid = false;
+  } held_;  // the base read at the previous tick (see above)
 };
 
 }  // namespace ciid::daemon

@@ -1,0 +1,252 @@
+// What the CAN path does to the data, without vcan: the daemon's tick (DaemonCore + the QPCC
+// controller) closed over ciid_sim's Go2, with the joint state and the torques passed through the
+// MIT encoding of the daemon's motor table (hw::mit pack/unpack, the joint maps) and the joint
+// state taken, as with real drivers, from the replies to the previous tick's commands. Host-only
+// and deterministic: it separates the effect of the data (quantization, lag, time alignment with
+// the base state) from the effect of the vcan timing, which lockstep_can_test checks in the guest.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "ciid/daemon/can_io.hpp"
+#include "ciid/daemon/config.hpp"
+#include "ciid/daemon/core.hpp"
+#include "ciid/daemon/qpcc_controller.hpp"
+#include "ciid/dynamics/algorithms.hpp"
+#include "ciid/hw/joint_map.hpp"
+#include "ciid/hw/mit_protocol.hpp"
+#include "ciid/sim/scene.hpp"
+#include "test_paths.hpp"
+
+using namespace ciid;
+using namespace ciid::daemon;
+
+namespace {
+
+constexpr std::int64_t kPeriod = 1'000'000;
+
+struct Variant {
+  bool quantize = true;   // joint state and torques through the MIT frames
+  bool joint_lag = true;  // joint state from the replies to the previous tick's frames
+  bool base_lag = false;  // base state sampled with the joint state (the replies' instant)
+};
+
+// The robot side: the sim's state before a step is what the drivers put in their replies to the
+// frames of that tick; the daemon reads those replies one tick later.
+struct CanLikeIo final : RobotIo {
+  sim::Simulator& sim;
+  std::vector<hw::MotorConfig> motors;  // daemon motor order
+  std::vector<int> motor_to_sim;
+  Variant var;
+  std::vector<JointCommand> last;
+  bool enabled = false;
+  Eigen::VectorXd tau;
+  // The "replies" of the frames of the last tick: joint q, dq (after encoding) and the base.
+  std::vector<double> rq, rdq;
+  std::array<double, 7> rbq{};
+  std::array<double, 6> rbv{};
+  bool have_reply = false;
+
+  CanLikeIo(sim::Simulator& s, std::vector<hw::MotorConfig> m, std::vector<int> map, Variant v)
+      : sim(s),
+        motors(std::move(m)),
+        motor_to_sim(std::move(map)),
+        var(v),
+        last(motors.size()),
+        tau(Eigen::VectorXd::Zero(s.model().nv - 6)),
+        rq(motors.size()),
+        rdq(motors.size()) {}
+
+  // Encoder -> reply -> daemon, as hw's driver side and MitCanSystem do it.
+  void sample(double q, double dq, const hw::MotorConfig& m, double& oq, double& odq) const {
+    if (!var.quantize) {
+      oq = q;
+      odq = dq;
+      return;
+    }
+    hw::mit::Reply rep;
+    rep.motor_id = static_cast<std::uint8_t>(m.can_id);
+    rep.p = hw::motor_position(m.map, q);
+    rep.v = hw::motor_velocity(m.map, dq);
+    hw::CanFrame f;
+    hw::mit::pack_reply(m.model.ranges, false, m.model.reply_bytes, 0, rep, f);
+    hw::mit::Reply back;
+    EXPECT_EQ(hw::mit::unpack_reply(m.model.ranges, false, m.model.reply_bytes, f, back),
+              hw::mit::DecodeStatus::ok);
+    oq = hw::joint_position(m.map, back.p);
+    odq = hw::joint_velocity(m.map, back.v);
+  }
+  // The drivers answer this tick's frames with the state now (before the step).
+  void take_replies() {
+    const Eigen::VectorXd& q = sim.q();
+    const Eigen::VectorXd& v = sim.v();
+    for (std::size_t i = 0; i < motors.size(); ++i)
+      sample(q[7 + motor_to_sim[i]], v[6 + motor_to_sim[i]], motors[i], rq[i], rdq[i]);
+    for (int k = 0; k < 7; ++k) rbq[static_cast<std::size_t>(k)] = q[k];
+    for (int k = 0; k < 6; ++k) rbv[static_cast<std::size_t>(k)] = v[k];
+    have_reply = true;
+  }
+  void read(std::int64_t now, RobotState& st) noexcept override {
+    if (!var.joint_lag) take_replies();
+    for (std::size_t i = 0; i < motors.size(); ++i) {
+      st.replied[i] = have_reply ? 1 : 0;
+      st.q[i] = rq[i];
+      st.dq[i] = rdq[i];
+      st.tau[i] = tau[motor_to_sim[i]];
+    }
+    const Eigen::VectorXd& q = sim.q();
+    const Eigen::VectorXd& v = sim.v();
+    for (int k = 0; k < 7; ++k) st.base_q[static_cast<std::size_t>(k)] = var.base_lag ? rbq[k] : q[k];
+    for (int k = 0; k < 6; ++k) st.base_v[static_cast<std::size_t>(k)] = var.base_lag ? rbv[k] : v[k];
+    st.base_valid = !var.base_lag || have_reply;
+    st.stamp_ns = now;
+  }
+  void write(std::span<const JointCommand> c, bool enable, Mode) noexcept override {
+    enabled = enable;
+    for (std::size_t i = 0; i < c.size(); ++i) last[i] = c[i];
+  }
+  // The drivers: this tick's command (decoded from its frame), held for the step.
+  void apply() {
+    const Eigen::VectorXd& q = sim.q();
+    const Eigen::VectorXd& v = sim.v();
+    for (std::size_t i = 0; i < motors.size(); ++i) {
+      const int j = motor_to_sim[i];
+      const JointCommand& c = last[i];
+      const hw::MotorConfig& m = motors[i];
+      if (!enabled) {
+        tau[j] = 0.0;
+        continue;
+      }
+      if (!var.quantize) {
+        tau[j] = c.tau + c.kp * (c.q - q[7 + j]) + c.kd * (c.dq - v[6 + j]);
+        continue;
+      }
+      hw::mit::Command mc{hw::motor_position(m.map, c.q), hw::motor_velocity(m.map, c.dq),
+                          hw::motor_gain(m.map, c.kp), hw::motor_gain(m.map, c.kd),
+                          hw::motor_torque(m.map, c.tau)};
+      hw::CanFrame f;
+      hw::mit::pack_command(m.model.ranges, m.can_id, mc, f);
+      hw::mit::Command d;
+      EXPECT_EQ(hw::mit::unpack_command(m.model.ranges, f, d), hw::mit::DecodeStatus::ok);
+      const double p = hw::motor_position(m.map, q[7 + j]), w = hw::motor_velocity(m.map, v[6 + j]);
+      const double t = std::clamp(d.kp * (d.p - p) + d.kd * (d.v - w) + d.t, m.model.ranges.torque.min,
+                                  m.model.ranges.torque.max);
+      tau[j] = hw::joint_torque(m.map, t);
+    }
+    sim.set_torque(tau);
+  }
+};
+
+CoreSettings core_settings(const DaemonConfig& c) {
+  CoreSettings s;
+  for (const auto& m : c.motors) {
+    s.command.push_back(m.command);
+    s.joints.push_back(m.joint_limit);
+  }
+  s.thresholds = c.safety.thresholds;
+  s.state_machine = c.safety.state_machine;
+  return s;
+}
+
+struct Outcome {
+  double min_z = 1e9, max_err_late = 0, max_tau_ratio = 0;
+  int failures = 0, ticks = 0;
+};
+
+Outcome run(const Variant& var, int ticks) {
+  const DaemonConfig cfg = load_config(test::config_path("daemon/go2_qpcc_lockstep_vcan.yaml"));
+  std::unique_ptr<QpccController> ctrl = QpccController::from_config(cfg);
+  const control::Controller& c = ctrl->controller();
+  const dynamics::Model& m = c.model();
+  Eigen::VectorXd q0 = dynamics::neutral_configuration(m);
+  q0.tail(c.na()) = ctrl->targets()[static_cast<std::size_t>(c.task_index("posture"))].joints_q;
+  dynamics::Data d(m);
+  dynamics::forward_kinematics(m, d, q0);
+  dynamics::update_frame_placements(m, d);
+  double z0 = 0.022 - d.oMf[static_cast<std::size_t>(dynamics::find_frame(m, "FL_foot"))].p.z();
+  if (const char* e = std::getenv("CIID_CAN_PATH_Z0")) z0 = std::atof(e);
+  const std::vector<std::string> ov = {"control.mode=zero",
+                                       "robot.initial.position=[0, 0, " + std::to_string(z0) + "]"};
+  sim::Scene scene = sim::load_scene(test::source_dir() / "tests/integration/go2_stand_vcan.yaml", ov);
+  std::unique_ptr<sim::Simulator> sim = sim::make_simulator(scene);
+  const hw::HwConfig hc = hw_config(cfg);
+  std::vector<hw::MotorConfig> motors;
+  std::vector<int> map;
+  for (const auto& mc : cfg.motors) {
+    for (const auto& b : hc.buses)
+      for (const auto& hm : b.motors)
+        if (hm.joint == mc.joint) motors.push_back(hm);
+    int j = -1;
+    for (std::size_t k = 0; k < sim->model().joint_names.size(); ++k)
+      if (sim->model().joint_names[k] == mc.joint) j = static_cast<int>(k);
+    map.push_back(j);
+  }
+  CanLikeIo io(*sim, motors, map, var);
+  DaemonCore core(core_settings(cfg), io, *ctrl);
+  std::int64_t now = 0;
+  Outcome r;
+  for (int k = 0; k < ticks; ++k) {
+    if (core.mode() == Mode::kConfigured) core.requests().post(Request::kActivate);
+    core.step(now);
+    now += kPeriod;
+    if (var.joint_lag) io.take_replies();  // the drivers answer this tick's frames
+    io.apply();
+    EXPECT_NE(sim->step(), sim::StepStatus::kFailed);
+    const double z = sim->q()[2];
+    r.min_z = std::min(r.min_z, z);
+    if (k >= ticks / 2) r.max_err_late = std::max(r.max_err_late, std::abs(z - 0.30));
+    for (std::size_t i = 0; i < cfg.motors.size(); ++i)
+      r.max_tau_ratio =
+          std::max(r.max_tau_ratio, std::abs(core.last_command()[i].tau) / cfg.motors[i].command.tau_max);
+    if (std::getenv("CIID_CAN_PATH_DEBUG") != nullptr && k < 3) {
+      const RobotState& st = core.state();
+      std::printf("tick %d mode %d q0 %.6f v0 %.6f v1 %.6f base z %.6f vz %.6f wy %.6f tau %.3f %.3f %.3f\n",
+                  k, static_cast<int>(core.mode()), st.q[0], st.dq[0], st.dq[1], st.base_q[2], st.base_v[2],
+                  st.base_v[4], core.last_command()[0].tau, core.last_command()[1].tau,
+                  core.last_command()[2].tau);
+    }
+    ++r.ticks;
+  }
+  r.failures = static_cast<int>(core.diagnostics().controller_failures);
+  return r;
+}
+
+void report(const char* name, const Outcome& r) {
+  std::printf("%-36s %d ticks: min z %.4f, |z - 0.30| (2nd half) %.4f, max |tau|/tau_max %.3f, failures %d\n",
+              name, r.ticks, r.min_z, r.max_err_late, r.max_tau_ratio, r.failures);
+}
+
+int ticks_from_env(int def) {
+  const char* e = std::getenv("CIID_CAN_PATH_TICKS");
+  return e != nullptr ? std::atoi(e) : def;
+}
+
+}  // namespace
+
+// What ciidd does over CAN (CanDdsIo pairs the replies with the base read when their frames went
+// out): a consistent state one tick old. It stands like the DDS path (exact, current state).
+TEST(CanPath, Go2StandsOnTheAlignedOneTickOldQuantizedState) {
+  const int n = ticks_from_env(1500);
+  const Outcome dds = run({false, false, false}, n);
+  const Outcome can = run({true, true, true}, n);
+  report("DDS path (exact, current)", dds);
+  report("CAN path (quantized, aligned lag)", can);
+  for (const Outcome* r : {&dds, &can}) {
+    EXPECT_EQ(r->failures, 0);
+    EXPECT_GT(r->min_z, 0.295) << "sagged";
+    EXPECT_LT(r->max_err_late, 3e-3);
+    EXPECT_LT(r->max_tau_ratio, 0.5) << "no saturation (the Go2 stands on about a third of its torque)";
+  }
+}
+
+// The cause of the fall seen over CAN before the alignment, kept for diagnosis
+// (CIID_CAN_PATH_EXPERIMENT=1): a joint state one tick older than the base state.
+TEST(CanPath, Experiment) {
+  if (std::getenv("CIID_CAN_PATH_EXPERIMENT") == nullptr) GTEST_SKIP() << "set CIID_CAN_PATH_EXPERIMENT=1";
+  const int n = ticks_from_env(1500);
+  report("exact, no lag", run({false, false, false}, n));
+  report("quantized, no lag", run({true, false, false}, n));
+  report("exact, joint lag", run({false, true, false}, n));
+  report("quantized, joint lag", run({true, true, false}, n));
+  report("quantized, joint+base lag", run({true, true, true}, n));
+}
