@@ -171,6 +171,19 @@ bool has_angle(const Problem& p, const Workspace& w, Index j) {
   return w.pmodes[uz(j)] == Mode::Slide && p.mu[j] > 0;
 }
 
+bool any_angle(const Problem& p, const Workspace& w) {
+  for (Index j = 0; j < w.dims.nc; ++j)
+    if (has_angle(p, w, j)) return true;
+  return false;
+}
+
+// The tied actuator's signed distance past its bound, s (λa,i − bound): ≤ 0 inside the box.
+double tied_value(const Problem& p, const Workspace& w) {
+  const Index i = w.ptied;
+  const double bound = w.ptied_sign < 0 ? p.lambda_a_min[i] : p.lambda_a_max[i];
+  return w.ptied_sign * (w.px[i] - bound);
+}
+
 // Fills w.pgrad for every sliding contact (0 elsewhere); returns the largest magnitude.
 double angle_gradients(const Problem& p, Workspace& w) {
   double m = 0;
@@ -254,16 +267,18 @@ int correct_guess(const Problem& p, Workspace& w, const Tolerances& tol, bool du
           if (mu > 0 && speed < -tol.sigma) corner = 1, ++changes;
         } else if (dual && co * w.nu[r + 3] + si * w.nu[r + 4] > tol.grad) {
           corner = 0, ++changes;  // speed ≥ 0 is not binding: a plain slide
-        } else if (co * w.nu[r] + si * w.nu[r + 1] > tol.grad) {
-          // The force wants inside the cone: sticking. Checked at any angle (not only stationary
-          // ones): a boundary piece whose force pulls inward is never the optimum, and turning
-          // its angles first only costs solves.
+        } else if (dual && co * w.nu[r] + si * w.nu[r + 1] > tol.grad) {
+          // The force wants inside the cone: sticking. Only at a stationary angle: at any other
+          // the multiplier says nothing about the piece's optimum, and switching there cycles
+          // (stick outside the cone -> slide -> held -> stick ...) without ever turning the angle.
           m = Mode::Stick, corner = 0, ++changes;
         }
         break;
       }
     }
   }
+  // A tie needs an angle to hold it.
+  if (w.ptied >= 0 && !any_angle(p, w)) w.ptied = -1, ++changes;
   // The actuators only once the contacts are settled, and one bound at a time (the worst), as a
   // primal active-set method does: changing many at once from a point that is about to change
   // anyway sends the guess far from the solution.
@@ -272,7 +287,7 @@ int correct_guess(const Problem& p, Workspace& w, const Tolerances& tol, bool du
   double worst_v = 0;
   signed char worst_a = 0;
   for (Index i = 0; i < na; ++i) {
-    if (w.pact[uz(i)] != 0) continue;
+    if (w.pact[uz(i)] != 0 || i == w.ptied) continue;
     const double lo = p.lambda_a_min[i], hi = p.lambda_a_max[i];
     const double below = bounded_below(lo) ? lo - w.px[i] : 0.0;
     const double above = bounded_above(hi) ? w.px[i] - hi : 0.0;
@@ -289,8 +304,15 @@ int correct_guess(const Problem& p, Workspace& w, const Tolerances& tol, bool du
     if (wrong > tol.grad && wrong > worst_v) worst = i, worst_v = wrong, worst_a = 0;
   }
   if (worst >= 0) {
-    w.pact[uz(worst)] = worst_a;
     ++changes;
+    // No room for another row (a sliding piece with most actuators at bounds): the bound is met
+    // by turning the sliding angles instead, the optimum over the angles then lies on it.
+    if (worst_a != 0 && w.ptied < 0 && build_rows(p, w) + 1 > na + 3 * nc && any_angle(p, w)) {
+      w.ptied = worst;
+      w.ptied_sign = worst_a;
+    } else {
+      w.pact[uz(worst)] = worst_a;
+    }
   }
   return changes;
 }
@@ -323,30 +345,31 @@ bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const
   }
   for (Index a = 0; a < nc; ++a)
     for (Index b = 0; b < a; ++b) w.pH(a, b) = w.pH(b, a) = 0.5 * (w.pH(a, b) + w.pH(b, a));
-  // Make it positive definite (we minimize), then solve for the step in w.pgrad.
-  double shift = 0;
-  const double hscale = std::max(inf_norm(w.pH.diagonal()), 1e-300);
+  // Newton when the Hessian is positive definite; otherwise (V is concave in some angle, common
+  // on the cone's boundary) the steepest descent, scaled to the longest step allowed: a Newton step
+  // shifted into definiteness would crawl (0.02 rad per solve) across a concave stretch.
   w.pgrad = -w.pgrad0;
-  for (int attempt = 0; attempt < 12; ++attempt) {
+  {
     Eigen::Ref<Eigen::MatrixXd> h = w.Kp.topLeftCorner(nc, nc);
     h = w.pH;
-    h.diagonal().array() += shift;
     Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(h);
     if (llt.info() == Eigen::Success) {
       h.triangularView<Eigen::Lower>().solveInPlace(w.pgrad);
       h.triangularView<Eigen::Lower>().transpose().solveInPlace(w.pgrad);
-      break;
+    } else {
+      const double g = inf_norm(w.pgrad);
+      if (!(g > 0)) return false;
+      w.pgrad *= 0.5 / g;
     }
-    shift = shift == 0 ? 1e-6 * hscale : shift * 10;
-    if (attempt == 11) return false;
   }
   for (Index j = 0; j < nc; ++j)
     if (!has_angle(p, w, j)) w.pgrad[j] = 0;
+  if (!w.pgrad.allFinite()) return false;
   const double longest = inf_norm(w.pgrad);
   if (longest > 0.5) w.pgrad *= 0.5 / longest;  // a quarter turn at most per step
   const double slope = w.pgrad0.dot(w.pgrad);
   double t = 1;
-  for (int ls = 0; ls < 6; ++ls, t *= 0.5) {
+  for (int ls = 0; ls < 8; ++ls, t *= 0.5) {
     if (solves >= st.polish_max_solves) return false;
     w.ptheta = w.ptheta0 + t * w.pgrad;
     w.px_prev = w.px_save;
@@ -354,6 +377,90 @@ bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const
     if (objective_of(w, w.px) <= v0 + 1e-4 * t * slope + 1e-14 * (1 + std::abs(v0))) return true;
   }
   return false;
+}
+
+enum class TieStep { Converged, Stepped, Failed };
+
+// With an actuator bound tied to the angles: one SQP step on min V(θ) s.t. h(θ) = 0 (h the tied
+// value), with the finite-difference Hessian of V and ∇h from the same solves, and a backtracking
+// line search on V + M|h|. Converged: h ≈ 0 and ∇V + mult ∇h ≈ 0, the base point re-evaluated and
+// mult (≥ 0 when the bound binds) returned. Expects w.pgrad = ∇V at the current solution.
+TieStep tied_newton_step(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol,
+                         double gtol, int& solves, double& mult) {
+  const Index nc = w.dims.nc;
+  w.px_save = w.px;
+  w.pgrad0 = w.pgrad;
+  w.ptheta0 = w.ptheta;
+  const double v0 = objective_of(w, w.px), h0 = tied_value(p, w);
+  w.pH.setZero();
+  w.pdh.setZero();
+  for (Index a = 0; a < nc; ++a) {
+    if (!has_angle(p, w, a)) {
+      w.pH(a, a) = 1;
+      continue;
+    }
+    if (solves >= st.polish_max_solves) return TieStep::Failed;
+    w.ptheta[a] = w.ptheta0[a] + kAngleStep;
+    w.px_prev = w.px_save;
+    if (!evaluate(p, w, tol, solves)) return TieStep::Failed;
+    angle_gradients(p, w);
+    for (Index b = 0; b < nc; ++b)
+      if (has_angle(p, w, b)) w.pH(b, a) = (w.pgrad[b] - w.pgrad0[b]) / kAngleStep;
+    w.pdh[a] = (tied_value(p, w) - h0) / kAngleStep;
+    w.ptheta[a] = w.ptheta0[a];
+  }
+  for (Index a = 0; a < nc; ++a)
+    for (Index b = 0; b < a; ++b) w.pH(a, b) = w.pH(b, a) = 0.5 * (w.pH(a, b) + w.pH(b, a));
+  // u = H⁻¹∇V (in pgrad), v = H⁻¹∇h (in pv), H shifted until positive definite.
+  double shift = 0;
+  const double hscale = std::max(inf_norm(w.pH.diagonal()), 1e-300);
+  for (int attempt = 0;; ++attempt) {
+    if (attempt == 12) return TieStep::Failed;
+    Eigen::Ref<Eigen::MatrixXd> h = w.Kp.topLeftCorner(nc, nc);
+    h = w.pH;
+    h.diagonal().array() += shift;
+    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(h);
+    if (llt.info() == Eigen::Success) {
+      w.pgrad = w.pgrad0;
+      w.pv = w.pdh;
+      h.triangularView<Eigen::Lower>().solveInPlace(w.pgrad);
+      h.triangularView<Eigen::Lower>().transpose().solveInPlace(w.pgrad);
+      h.triangularView<Eigen::Lower>().solveInPlace(w.pv);
+      h.triangularView<Eigen::Lower>().transpose().solveInPlace(w.pv);
+      break;
+    }
+    shift = shift == 0 ? 1e-6 * hscale : shift * 10;
+  }
+  const double avv = w.pdh.dot(w.pv);
+  if (!(std::abs(avv) > 0) || !std::isfinite(avv)) return TieStep::Failed;
+  // Step d = −H⁻¹(∇V + mult ∇h) with ∇hᵀd = −h.
+  mult = (h0 - w.pdh.dot(w.pgrad)) / avv;
+  const double stat = inf_norm(w.pgrad0 + mult * w.pdh);
+  if (std::abs(h0) <= tol.lambda && stat <= std::max(gtol, 1e-6 * inf_norm(w.pgrad0))) {
+    w.ptheta = w.ptheta0;
+    w.px_prev = w.px_save;
+    if (!evaluate(p, w, tol, solves)) return TieStep::Failed;
+    angle_gradients(p, w);
+    return TieStep::Converged;
+  }
+  w.pgrad = -(w.pgrad + mult * w.pv);
+  for (Index j = 0; j < nc; ++j)
+    if (!has_angle(p, w, j)) w.pgrad[j] = 0;
+  const double longest = inf_norm(w.pgrad);
+  if (longest > 0.5) w.pgrad *= 0.5 / longest;
+  const double big_m = 2 * std::abs(mult) + 1e-12;
+  const double phi0 = v0 + big_m * std::abs(h0);
+  const double slope = w.pgrad0.dot(w.pgrad) - big_m * std::abs(h0);
+  double t = 1;
+  for (int ls = 0; ls < 8; ++ls, t *= 0.5) {
+    if (solves >= st.polish_max_solves) return TieStep::Failed;
+    w.ptheta = w.ptheta0 + t * w.pgrad;
+    w.px_prev = w.px_save;
+    if (!evaluate(p, w, tol, solves)) return TieStep::Failed;
+    const double phi = objective_of(w, w.px) + big_m * std::abs(tied_value(p, w));
+    if (phi <= phi0 + 1e-4 * t * std::min(slope, 0.0) + 1e-14 * (1 + std::abs(v0))) return TieStep::Stepped;
+  }
+  return TieStep::Failed;
 }
 
 // w.modes from the guess: zero speed on the cone's boundary (a held slide) is sticking.
@@ -456,6 +563,7 @@ void guess_from_iterate(const Problem& p, Workspace& w) noexcept {
       w.ptheta[j] = std::atan2(-l.y(), -l.x());
     }
   }
+  w.ptied = -1;
   w.polish_valid = true;
 }
 
@@ -477,10 +585,21 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
   };
   w.ps.setZero();
   set_tolerances();
-  bool evaluated = false;
+  bool evaluated = false, released = false;
   while (out.solves < st.polish_max_solves) {
     if (!evaluated) {
-      if (!evaluate(p, w, tol, out.solves)) break;
+      if (!evaluate(p, w, tol, out.solves)) {
+        // An inconsistent piece (more independent rows than unknowns, e.g. a guess with most
+        // actuators at bounds): drop the actuator bounds once, the primal corrections then add
+        // back the violated ones one by one (tying one to the angles when there is no room).
+        const bool any_bound =
+            w.ptied >= 0 || std::any_of(w.pact.begin(), w.pact.end(), [](signed char a) { return a != 0; });
+        if (released || !any_bound) break;
+        std::fill(w.pact.begin(), w.pact.end(), 0);
+        w.ptied = -1;
+        released = true;
+        continue;
+      }
       evaluated = true;
     }
     set_tolerances();
@@ -491,7 +610,25 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
     // Angle stationarity, in units of the objective per radian: compared with the gradient
     // tolerance times the impulse scale.
     const double gmax = angle_gradients(p, w);
-    if (gmax <= tol.grad * std::max(inf_norm(w.px), 1e-300) + 1e-14 * std::abs(objective_of(w, w.px))) {
+    const double gtol = tol.grad * std::max(inf_norm(w.px), 1e-300) + 1e-14 * std::abs(objective_of(w, w.px));
+    if (w.ptied >= 0) {
+      double mult = 0;
+      const TieStep ts = tied_newton_step(p, st, w, tol, gtol, out.solves, mult);
+      if (ts == TieStep::Failed) break;
+      if (ts == TieStep::Stepped) continue;
+      if (mult < -tol.grad) {
+        w.ptied = -1;  // the bound does not bind: free angles move the actuator back inside
+        continue;
+      }
+      if (correct_guess(p, w, tol, true) > 0) {
+        evaluated = false;
+        continue;
+      }
+      write_solution(p, w);
+      out.success = true;
+      return out;
+    }
+    if (gmax <= gtol) {
       if (correct_guess(p, w, tol, true) > 0) {
         evaluated = false;
         continue;
@@ -518,6 +655,8 @@ void save_best(Workspace& w) {
   std::copy(w.pmodes.begin(), w.pmodes.end(), w.bmodes.begin());
   std::copy(w.pact.begin(), w.pact.end(), w.bact.begin());
   std::copy(w.pcorner.begin(), w.pcorner.end(), w.bcorner.begin());
+  w.btied = w.ptied;
+  w.btied_sign = w.ptied_sign;
 }
 
 // Restores only the guess and the starting point of the next attempt.
@@ -527,6 +666,8 @@ void restore_guess(Workspace& w) {
   std::copy(w.bmodes.begin(), w.bmodes.end(), w.pmodes.begin());
   std::copy(w.bact.begin(), w.bact.end(), w.pact.begin());
   std::copy(w.bcorner.begin(), w.bcorner.end(), w.pcorner.begin());
+  w.ptied = w.btied;
+  w.ptied_sign = w.btied_sign;
 }
 
 // The whole best solution: guess, copies, multipliers and the modes it reports.
@@ -602,16 +743,39 @@ bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best,
     return replaced = true;
   };
   const bool pairs = nc >= 2 && nc <= st.explore_pairs_max_contacts;
+  // Each changed piece is started from the solution's actuator active set and, when it has one,
+  // from none: the new piece's optimum often has other bounds active, and the polish's primal
+  // corrections add violated bounds one by one but never release one from a failed piece.
+  // Likewise the corners held by the other contacts (a break held at σ_N = 0, a slide at zero
+  // speed) are released in that second start.
+  const auto start_actuators = [&](int variant) {
+    if (variant == 1) {
+      std::fill(w.pact.begin(), w.pact.end(), 0);
+      std::fill(w.pcorner.begin(), w.pcorner.end(), 0);
+      w.ptied = -1;
+    }
+  };
+  const auto variants = [&] {
+    const auto nonzero = [](signed char a) { return a != 0; };
+    const bool any = w.btied >= 0 || std::any_of(w.bact.begin(), w.bact.end(), nonzero) ||
+                     std::any_of(w.bcorner.begin(), w.bcorner.end(), nonzero);
+    return any ? 2 : 1;
+  };
+  const auto skip = [&](int variant) { return variant == 1 && variants() == 1; };  // the best changed
   for (Index round = 0; round < 2 * nc + 2; ++round) {
     bool improved = false;
     for (Index j = 0; j < nc; ++j) {
       const int na_j = alternatives(p, w, j, directions, ma, ta);
       for (int a = 0; a < na_j; ++a) {
-        restore_guess(w);
-        w.pmodes[uz(j)] = ma[a];
-        w.pcorner[uz(j)] = 0;
-        w.ptheta[j] = ta[a];
-        improved |= attempt();
+        for (int v = 0, nv = variants(); v < nv; ++v) {
+          if (skip(v)) continue;
+          restore_guess(w);
+          start_actuators(v);
+          w.pmodes[uz(j)] = ma[a];
+          w.pcorner[uz(j)] = 0;
+          w.ptheta[j] = ta[a];
+          improved |= attempt();
+        }
       }
     }
     for (Index j = 0; pairs && j < nc; ++j) {
@@ -619,14 +783,16 @@ bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best,
         const int nj = alternatives(p, w, j, directions, ma, ta);
         const int nk = alternatives(p, w, k, directions, mb, tb);
         for (int a = 0; a < nj; ++a) {
-          for (int b = 0; b < nk; ++b) {
+          for (int b = 0, nv = variants(); b < nk * nv; ++b) {
+            if (skip(b / nk)) continue;
             restore_guess(w);
+            start_actuators(b / nk);
             w.pmodes[uz(j)] = ma[a];
             w.pcorner[uz(j)] = 0;
             w.ptheta[j] = ta[a];
-            w.pmodes[uz(k)] = mb[b];
+            w.pmodes[uz(k)] = mb[b % nk];
             w.pcorner[uz(k)] = 0;
-            w.ptheta[k] = tb[b];
+            w.ptheta[k] = tb[b % nk];
             improved |= attempt();
           }
         }

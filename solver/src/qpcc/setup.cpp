@@ -104,7 +104,9 @@ void init(const Problem& problem, Workspace& w, Results& r) {
   w.Kp.setZero(n, n);
   for (Eigen::VectorXd* v : {&w.px, &w.px_prev, &w.px_save, &w.prhs}) v->setZero(n);
   w.ps.setZero(n3);
-  for (Eigen::VectorXd* v : {&w.pgrad, &w.pgrad0, &w.ptheta0}) v->setZero(d.nc);
+  for (Eigen::VectorXd* v : {&w.pgrad, &w.pgrad0, &w.ptheta0, &w.pdh, &w.pv}) v->setZero(d.nc);
+  w.ptied = w.btied = -1;
+  w.ptied_sign = w.btied_sign = 0;
   w.pH.setZero(d.nc, d.nc);
   w.bx.setZero(n);
   w.by.setZero(n);

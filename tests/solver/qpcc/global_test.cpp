@@ -61,12 +61,11 @@ void run_batch(int nc, int instances, unsigned seed, double required = 0.95) {
   EXPECT_GE(matched, static_cast<int>(std::ceil(required * instances)));
 }
 
-// NOT YET MET: the solver reaches the enumerated global optimum on about 91% (1 contact) and 72%
-// (2 contacts) of these instances, the rest mostly by hitting the iteration limit (see
-// docs/qpcc.md, "Status"). The assertions stay as the issue states them; run with
-// --gtest_also_run_disabled_tests to see the figures and the gaps.
+// With the polish and the cold neighbourhood search the solver reaches the enumerated optimum on
+// 198/200 (1 contact) and 58/60 (2 contacts) of these instances (see docs/qpcc.md, "Status"); the
+// misses are printed with their gaps.
 TEST(QpccGlobal, OneContactMatchesEnumeration) { run_batch(1, 200, 11); }
-TEST(QpccGlobal, DISABLED_TwoContactsMatchEnumeration) { run_batch(2, 60, 12); }
+TEST(QpccGlobal, TwoContactsMatchEnumeration) { run_batch(2, 60, 12); }
 
 // What is met today, asserted so it cannot regress: every solved instance is NCP-feasible and
 // never below the enumerated optimum, and most instances reach it.

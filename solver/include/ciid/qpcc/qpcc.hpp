@@ -180,10 +180,17 @@ struct Workspace {
   Eigen::VectorXd px, px_prev, px_save, prhs, pres, ps;  // n, n, n, n, na + 5nc, 3nc
   Eigen::VectorXd pgrad, pgrad0, ptheta0;                // nc
   Eigen::MatrixXd pH;                                    // nc × nc: angle Hessian (finite differences)
+  // An actuator bound held by the sliding angles instead of a row (when the piece has no room for
+  // another row): index (−1 none) and side (−1 lower, +1 upper); with ∇ of its value in the angles.
+  Eigen::Index ptied = -1;
+  signed char ptied_sign = 0;
+  Eigen::VectorXd pdh, pv;  // nc: ∇θ of the tied actuator's value, scratch
   // Best solution of the neighbourhood search.
   Eigen::VectorXd bx, by, bs, bys, btheta;
   std::vector<Mode> bmodes;
   std::vector<signed char> bact, bcorner;
+  Eigen::Index btied = -1;
+  signed char btied_sign = 0;
 };
 
 struct Results {
