@@ -46,6 +46,8 @@ std::string status_line(const DaemonCore& core, const LoopRunner& loop) {
      << "; wake p50/p99/max " << s.wake_latency.p50_ns / 1000 << "/" << s.wake_latency.p99_ns / 1000 << "/"
      << s.wake_latency.max_ns / 1000 << " us; tick p50/p99/max " << s.tick_duration.p50_ns / 1000 << "/"
      << s.tick_duration.p99_ns / 1000 << "/" << s.tick_duration.max_ns / 1000 << " us";
+  os << "; state age p50/p99/max " << d.state_age.p50_ns / 1000 << "/" << d.state_age.p99_ns / 1000 << "/"
+     << d.state_age.max_ns / 1000 << " us";
   if (s.lockstep) os << "; lockstep, " << s.lockstep_timeouts << " timeouts";
   os << "; controller failures " << d.controller_failures << ", targets " << d.targets_accepted
      << " accepted " << d.targets_rejected << " rejected";

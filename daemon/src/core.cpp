@@ -117,6 +117,7 @@ void DaemonCore::publish(const StateMachineOutput& out) noexcept {
   for (std::size_t i = 0; i < kFaultKindCount; ++i)
     occurrences_[i].store(monitor_.occurrences(static_cast<FaultKind>(i)), r);
   state_age_.store(monitor_.stale().age_ns(), r);
+  if (state_.stamp_ns >= 0) state_age_hist_.record(monitor_.stale().age_ns());
 }
 
 void DaemonCore::publish_report(const ControllerReport& rep) noexcept {
@@ -176,6 +177,7 @@ CoreDiagnostics DaemonCore::diagnostics() const noexcept {
     for (std::size_t a = 0; a < 3; ++a) s.contact_impulse[k][a] = rep_impulse_[k][a].load(r);
   }
   d.solve_time = solve_hist_.summary();
+  d.state_age = state_age_hist_.summary();
   return d;
 }
 

@@ -190,6 +190,13 @@ void DdsFrontend::lockstep_torque(const Eigen::VectorXd& q, const Eigen::VectorX
   }
 }
 
+bool DdsFrontend::command_active() noexcept {
+  Impl& d = *impl_;
+  if (!joints_) return false;
+  d.command.update();
+  return d.command.has_sample() && d.command.latest().mode() == msg::MODE_ACTIVATE;
+}
+
 std::uint32_t DdsFrontend::command_writers_matched() const noexcept { return impl_->command.matched(); }
 
 }  // namespace ciid::sim

@@ -41,6 +41,8 @@ class DdsFrontend {
   bool wait_command(std::uint64_t tick, std::int64_t deadline_ns, const std::atomic<bool>& stop) noexcept;
   // Lockstep: joint torques of the latest command at (q, v), no timeout. RT-safe.
   void lockstep_torque(const Eigen::VectorXd& q, const Eigen::VectorXd& v, Eigen::VectorXd& tau) noexcept;
+  // Whether the latest command came from an active controller (MotorCommand.mode ACTIVATE). RT-safe.
+  bool command_active() noexcept;
   // Whether a daemon (command writer) is matched.
   std::uint32_t command_writers_matched() const noexcept;
   // Joint torques from the latest command at state (q, v) into tau (n_joints). Returns false (tau

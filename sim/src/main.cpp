@@ -15,7 +15,7 @@ namespace {
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) { g_stop.store(true); }
 
-int run_realtime_mode(const ciid::sim::OfflineOptions& o, double duration, bool lockstep,
+int run_realtime_mode(const ciid::sim::OfflineOptions& o, double duration, bool lockstep, bool hold,
                       double lockstep_timeout) {
   struct sigaction sa {};
   sa.sa_handler = on_signal;  // no SA_RESTART: clock_nanosleep returns EINTR and the loop sees the flag
@@ -28,6 +28,7 @@ int run_realtime_mode(const ciid::sim::OfflineOptions& o, double duration, bool 
   if (duration >= 0.0) r.duration = duration;
   r.lockstep = lockstep;
   r.lockstep_timeout = lockstep_timeout;
+  r.hold_until_active = hold;
   try {
     const ciid::sim::RealtimeReport rep = ciid::sim::run_realtime(r, g_stop);
     if (lockstep) {
@@ -37,6 +38,7 @@ int run_realtime_mode(const ciid::sim::OfflineOptions& o, double duration, bool 
                 << (rep.lockstep_gave_up ? ", gave up: no command within --lockstep-timeout" : "") << "\n";
       return rep.steps_failed > 0 || rep.lockstep_gave_up ? 1 : 0;
     }
+    if (hold) std::cerr << "ciid-sim: held on the stand for " << rep.held_s << " s\n";
     std::cerr << "ciid-sim: " << rep.steps << " steps in " << rep.wall_time_s << " s, " << rep.overruns
               << " overruns, " << rep.states_published << " states published, " << rep.commands_applied
               << " steps commanded, " << rep.command_timeouts << " at zero torque (no fresh command)\n";
@@ -53,7 +55,7 @@ int main(int argc, char** argv) {
   bool offline = false, json = false;
   ciid::sim::OfflineOptions o;
   double duration = -1.0, lockstep_timeout = 0.0;
-  bool lockstep = false;
+  bool lockstep = false, hold = false;
   app.add_flag("--offline", offline, "run the scene with no daemon attached, as fast as possible");
   app.add_option("--config", o.config, "scene YAML (see docs/scenes.md)")
       ->required()
@@ -69,10 +71,14 @@ int main(int argc, char** argv) {
          "--lockstep-timeout", lockstep_timeout,
          "lockstep: exit 1 after this many seconds without the next command (default 0: wait until a signal)")
       ->check(CLI::NonNegativeNumber);
+  app.add_flag(
+      "--hold-until-active", hold,
+      "real time: hold the robot in its initial state (state published, no physics) until the "
+      "daemon drives it (an active command, or every CAN driver in motor mode); --duration starts then");
   app.add_option("--out", o.out_csv, "write the trajectory (t, q, v, contact impulses) to this CSV");
   app.add_flag("--json", json, "print the summary as JSON");
   CLI11_PARSE(app, argc, argv);
-  if (!offline) return run_realtime_mode(o, duration, lockstep, lockstep_timeout);
+  if (!offline) return run_realtime_mode(o, duration, lockstep, hold, lockstep_timeout);
   if (duration >= 0.0) o.duration = duration;
   try {
     const nlohmann::json s = ciid::sim::run_offline(o);

@@ -10,6 +10,7 @@
 
 #include "can_frontend.hpp"
 #include "ciid/common/config_error.hpp"
+#include "ciid/hw/emulated_motor.hpp"
 #include "ciid/sim/scene.hpp"
 #include "ciid/transport/participant.hpp"
 #include "dds_frontend.hpp"
@@ -235,6 +236,30 @@ RealtimeReport run_realtime(const RealtimeOptions& opt, const std::atomic<bool>&
     throw ConfigError(opt.config, "duration", "must be >= 0");
   if (opt.lockstep) return run_lockstep(opt, scene, *sim, *dds, can.get(), in.can_poll_ns, stop);
 
+  double held_s = 0.0;
+  if (opt.hold_until_active) {
+    // On a stand: the initial state at 1 kHz (fresh stamps, so the daemon does not see it as
+    // stale), the drivers answering, no physics, until the daemon is in control.
+    const std::int64_t h0 = now_ns();
+    std::int64_t t = h0;
+    auto active = [&] {
+      if (can) {
+        for (std::size_t m = 0; m < can->motor_count(); ++m)
+          if (!can->robot().motor(m).enabled()) return false;
+        return true;
+      }
+      return dds && dds->command_active();
+    };
+    while (!stop.load(std::memory_order_relaxed)) {
+      t += 1'000'000;
+      const timespec ts = to_timespec(t);
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+      if (can) can->service(now_ns());
+      if (active()) break;
+      if (dds) dds->publish(sim->q(), sim->v(), sim->applied_torque(), now_ns());
+    }
+    held_s = static_cast<double>(now_ns() - h0) * 1e-9;
+  }
   const int nj = model.nv - model.joint_v_offset();
   Eigen::VectorXd tau = Eigen::VectorXd::Zero(nj);
   const auto period_ns = static_cast<std::int64_t>(std::llround(scene.settings.dt * 1e9));
@@ -246,6 +271,7 @@ RealtimeReport run_realtime(const RealtimeOptions& opt, const std::atomic<bool>&
 
   // ---- real time: no allocation, no lock, no log ----
   RealtimeReport r;
+  r.held_s = held_s;
   std::int64_t deadline = t0;
   std::int64_t slot = 0;
   if (opt.on_loop_enter) opt.on_loop_enter();

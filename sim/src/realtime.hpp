@@ -29,6 +29,11 @@ struct RealtimeOptions {
   bool lockstep = false;
   // Lockstep: give up (return) after this long without a command for the current tick; 0: never.
   double lockstep_timeout = 0.0;
+  // Real time: hold the robot in its initial state (state published at 1 kHz, no physics) until
+  // the daemon drives it (DDS: an active command; CAN: every driver in motor mode), like a robot
+  // on a stand; the run and --duration start then. Without it the robot falls while the two
+  // processes discover each other (a few hundred ms).
+  bool hold_until_active = false;
   // Called on the loop's thread right before the first and right after the last real-time step
   // (tests count allocations between them). Not called from inside the loop.
   void (*on_loop_enter)() = nullptr;
@@ -45,6 +50,7 @@ struct RealtimeReport {
   std::uint64_t ticks = 0;                 // lockstep: daemon ticks answered
   std::uint64_t state_resends = 0;         // lockstep: states sent again while waiting for a command
   bool lockstep_gave_up = false;           // lockstep: lockstep_timeout passed without a command
+  double held_s = 0.0;                     // real time, hold_until_active: wall time the robot was held
   std::uint64_t can_commands_missing = 0;  // lockstep over CAN: ticks stepped without every motor's frame
   double wall_time_s = 0.0;
 };

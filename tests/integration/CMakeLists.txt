@@ -9,6 +9,16 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
   target_compile_definitions(test_integration_lockstep_dds PRIVATE ${CIID_INTEGRATION_PATHS})
   add_dependencies(test_integration_lockstep_dds ciidd ciid-sim ciid)
 
+  # Real time (wall clock, SCHED_FIFO when allowed) over DDS, 30 s: run alone, it measures the loop.
+  add_executable(test_integration_realtime_dds realtime_dds_test.cpp)
+  target_link_libraries(test_integration_realtime_dds PRIVATE ciid::daemon ciid::sim ciid::test_common GTest::gtest
+                                                              GTest::gtest_main ciid::options)
+  target_compile_definitions(test_integration_realtime_dds PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             CIID_SHARED_DIR="${CIID_SHARED_DIR}" ${CIID_INTEGRATION_PATHS})
+  add_dependencies(test_integration_realtime_dds ciidd ciid-sim ciid)
+  add_test(NAME integration_realtime_dds COMMAND test_integration_realtime_dds)
+  set_tests_properties(integration_realtime_dds PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE LABELS "realtime")
+
   # The CAN data path (MIT encoding, reply lag) in one process on the host: no vcan needed.
   ciid_add_test(NAME test_integration_can_path SOURCES can_path_test.cpp LIBS ciid::daemon ciid::sim TIMEOUT 600)
 

@@ -153,6 +153,8 @@ struct CoreDiagnostics {
   std::int64_t state_age_ns = 0;
   SolverSummary solver{};
   HistogramSummary solve_time{};  // the controller's step, over every tick it ran
+  // Age of the state each tick ran on (tick time - state stamp), over every tick that had one.
+  HistogramSummary state_age{};
 };
 
 class DaemonCore final : public TickHandler {
@@ -215,6 +217,7 @@ class DaemonCore final : public TickHandler {
   std::array<std::atomic<std::uint8_t>, kMaxContacts> rep_mode_{};
   std::array<std::array<std::atomic<double>, 3>, kMaxContacts> rep_impulse_{};
   LatencyHistogram solve_hist_;
+  LatencyHistogram state_age_hist_;
 };
 
 }  // namespace ciid::daemon

@@ -1,0 +1,121 @@
+#pragma once
+// ciidd + ciid-sim in real time (wall-clock paced, no lockstep) for the real-time test and the
+// end-to-end benchmark (bench/e2e): the documented command lines, and the figures the daemon
+// prints in its final status line (ticks, overruns, wake-up latency, tick duration, state age).
+// No gtest here, so the benchmark can use it too.
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "ciid/daemon/config.hpp"
+#include "ciid/daemon/qpcc_controller.hpp"
+#include "ciid/dynamics/algorithms.hpp"
+#include "process.hpp"
+
+namespace ciid::test::realtime {
+
+using namespace std::chrono_literals;
+
+// Base height at which the Go2's feet touch the ground in the controller's posture (see pair.hpp).
+inline double standing_height(const std::filesystem::path& daemon_config) {
+  const auto cfg = ciid::daemon::load_config(daemon_config);
+  const auto ctrl = ciid::daemon::QpccController::from_config(cfg);
+  const ciid::control::Controller& c = ctrl->controller();
+  const ciid::dynamics::Model& m = c.model();
+  Eigen::VectorXd q = ciid::dynamics::neutral_configuration(m);
+  q.tail(c.na()) = ctrl->targets()[static_cast<std::size_t>(c.task_index("posture"))].joints_q;
+  ciid::dynamics::Data d(m);
+  ciid::dynamics::forward_kinematics(m, d, q);
+  ciid::dynamics::update_frame_placements(m, d);
+  return 0.022 - d.oMf[static_cast<std::size_t>(ciid::dynamics::find_frame(m, "FL_foot"))].p.z();
+}
+
+// The daemon's final status line ("...; ticks N, overruns O (S slots); wake p50/p99/max a/b/c us;
+// tick p50/p99/max ...; state age p50/p99/max ..."), microseconds.
+struct Figures {
+  bool parsed = false;
+  unsigned long long ticks = 0, overruns = 0, missed_slots = 0;
+  long long wake[3]{}, tick[3]{}, age[3]{};
+};
+
+inline Figures parse_status(const std::string& log) {
+  Figures f;
+  const std::size_t at = log.rfind("; ticks ");
+  if (at == std::string::npos) return f;
+  const int n =
+      std::sscanf(log.c_str() + at,
+                  "; ticks %llu, overruns %llu (%llu slots); wake p50/p99/max %lld/%lld/%lld us; tick "
+                  "p50/p99/max %lld/%lld/%lld us; state age p50/p99/max %lld/%lld/%lld us",
+                  &f.ticks, &f.overruns, &f.missed_slots, &f.wake[0], &f.wake[1], &f.wake[2], &f.tick[0],
+                  &f.tick[1], &f.tick[2], &f.age[0], &f.age[1], &f.age[2]);
+  f.parsed = n == 12;
+  return f;
+}
+
+struct Options {
+  int domain = 60;
+  double seconds = 30;
+  bool can = false;  // motors on vcan0..3 (the QEMU guest), base state over DDS
+  std::vector<std::string> daemon_sets;
+};
+
+struct Pair {
+  std::string dir, csv;
+  Process sim, daemon, record;
+};
+
+// Daemon first (activates on its first valid state), then the simulator holding the robot on its
+// stand until the daemon drives it, then the recorder for `seconds` of wall time.
+inline Pair start(const Options& o) {
+  Pair p;
+  char tmpl[] = "/tmp/ciid-realtime-XXXXXX";
+  p.dir = mkdtemp(tmpl);
+  p.csv = p.dir + "/trace.csv";
+  const std::filesystem::path src = CIID_SOURCE_DIR;
+  const std::filesystem::path daemon_config =
+      src / (o.can ? "configs/daemon/go2_qpcc_lockstep_vcan.yaml" : "configs/daemon/go2_qpcc.yaml");
+  const std::filesystem::path scene =
+      src / (o.can ? "tests/integration/go2_stand_vcan.yaml" : "configs/scenes/go2_drop.yaml");
+  const std::vector<std::pair<std::string, std::string>> env{{"CIID_DDS_DOMAIN", std::to_string(o.domain)}};
+  std::vector<std::string> dargs{
+      "--config", daemon_config.string(),        "--set", "dds.domain=" + std::to_string(o.domain),
+      "--set",    "lockstep.activate_at_tick=0", "--set", "systemd.notify=false",
+      "--set",    "safety.damping_time_s=0.5"};
+  if (o.can) {
+    // The lockstep vcan config, in real time, with the real-time settings of go2_qpcc.yaml.
+    for (const char* s : {"lockstep.enabled=false", "lockstep.trace_readers=0", "loop.priority=80",
+                          "loop.cpu=1", "loop.lock_memory=true"}) {
+      dargs.push_back("--set");
+      dargs.push_back(s);
+    }
+  }
+  for (const auto& s : o.daemon_sets) {
+    dargs.push_back("--set");
+    dargs.push_back(s);
+  }
+  p.daemon = spawn(CIIDD_PATH, dargs, env, p.dir + "/ciidd.log");
+  std::ostringstream z;
+  z.precision(17);
+  z << standing_height(daemon_config);
+  p.sim = spawn(CIID_SIM_PATH,
+                {"--config", scene.string(), "--set", "control.mode=zero", "--set",
+                 "robot.initial.position=[0, 0, " + z.str() + "]", "--hold-until-active"},
+                env, p.dir + "/sim.log");
+  std::ostringstream secs;
+  secs << o.seconds;
+  p.record =
+      spawn(CIID_CLI_PATH, {"record", "--duration", secs.str(), "--out", p.csv}, env, p.dir + "/record.log");
+  return p;
+}
+
+inline void stop(Pair& p, double seconds) {
+  wait_exit(p.record, std::chrono::milliseconds(static_cast<long>(seconds * 1000)) + 60s);
+  terminate(p.daemon);
+  wait_exit(p.daemon, 30s);
+  terminate(p.sim);
+  wait_exit(p.sim, 30s);
+}
+
+}  // namespace ciid::test::realtime
