@@ -168,7 +168,7 @@ std::filesystem::path resolve(const std::filesystem::path& file, const std::stri
 void parse_motor(const Reader& r, const YAML::Node& n, const std::string& key, IoMode io, MotorConfig& m) {
   r.only_keys(n, key,
               {"joint", "bus", "can_id", "protocol", "direction", "offset", "gear_ratio", "ranges", "limits",
-               "damping_kd"});
+               "damping_kd", "reply_bytes"});
   m.joint = r.get<std::string>(n, key, "joint", "", true);
   if (m.joint.empty()) r.fail(key + ".joint", n["joint"], "must not be empty");
   const bool can = io == IoMode::kCan;
@@ -184,6 +184,9 @@ void parse_motor(const Reader& r, const YAML::Node& n, const std::string& key, I
   if (m.direction != 1 && m.direction != -1) r.fail(key + ".direction", n["direction"], "must be 1 or -1");
   m.offset = r.get<double>(n, key, "offset", 0.0);
   m.gear_ratio = r.positive(n, key, "gear_ratio", 1.0);
+  m.reply_bytes = r.get<int>(n, key, "reply_bytes", 6);
+  if (m.reply_bytes != 6 && m.reply_bytes != 8)
+    r.fail(key + ".reply_bytes", n["reply_bytes"], "must be 6 (Katz firmware) or 8 (CubeMars)");
 
   const std::string rk = key + ".ranges";
   const YAML::Node rn = n["ranges"];

@@ -99,3 +99,51 @@ TEST(CanIoVcan, DrivesEmulatedMitMotors) {
   run = false;
   sim.join();
 }
+
+// CubeMars drivers answer with 8 bytes (temperature, error code): `motors.N.reply_bytes: 8` makes the
+// daemon decode them; left at 6 it drops every such reply as malformed (counted) and has no state.
+TEST(CanIoVcan, EightByteRepliesNeedReplyBytesEight) {
+  for (const int daemon_bytes : {8, 6}) {
+    SCOPED_TRACE(daemon_bytes);
+    YAML::Node root = YAML::Load(kConfig);
+    root["robot"]["model"] = (std::filesystem::path(CIID_SOURCE_DIR) / "CMakeLists.txt").string();
+    for (std::size_t i = 0; i < 3; ++i) root["motors"][i]["reply_bytes"] = daemon_bytes;
+    // Three 8-byte exchanges on one bus would be 81% of it at worst (over the 80% ceiling).
+    root["motors"][2]["bus"] = "vcan1";
+    const DaemonConfig cfg = parse_config(root, "can_io_vcan_test.yaml");
+    EXPECT_EQ(cfg.motors[0].reply_bytes, daemon_bytes);
+    ciid::hw::HwConfig drivers = hw_config(cfg);
+    for (auto& b : drivers.buses)
+      for (auto& m : b.motors) m.model.reply_bytes = 8;  // what the CubeMars firmware sends
+    ciid::hw::EmulatedRobot robot(drivers);
+    for (std::size_t i = 0; i < 3; ++i) {
+      robot.motor(i).set_joint_state(0.25, 0.0);
+      robot.motor(i).set_temperature(41.0);
+      robot.motor(i).set_error_code(static_cast<std::uint8_t>(i));
+    }
+    CanIo io(cfg);
+    RobotState s;
+    s.resize(3);
+    for (int k = 0; k < 5; ++k) {
+      io.write(std::vector<JointCommand>(3), false, Mode::kConfigured);
+      std::this_thread::sleep_for(1ms);
+      robot.service(ciid::hw::monotonic_ns());
+      io.read(monotonic_now_ns(), s);
+    }
+    std::uint64_t bad = 0;
+    for (std::size_t b = 0; b < io.motors().bus_count(); ++b) bad += io.motors().bus_health(b).rx_bad_reply;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const ciid::hw::JointState& js = io.motors().state(i);
+      if (daemon_bytes == 8) {
+        EXPECT_EQ(s.replied[i], 1) << i;
+        EXPECT_NEAR(s.q[i], 0.25, 1e-3) << i;
+        EXPECT_TRUE(js.has_status);
+        EXPECT_EQ(js.temperature_c, 41.0);
+        EXPECT_EQ(js.error_code, i);
+      } else {
+        EXPECT_EQ(s.replied[i], 0) << i;
+      }
+    }
+    EXPECT_EQ(bad, daemon_bytes == 8 ? 0u : 15u) << "5 ticks x 3 motors";
+  }
+}

@@ -123,6 +123,7 @@ TEST(DaemonConfig, EveryErrorNamesFileKeyAndReason) {
   expect_error(with("motors.1.limits.tau=100"), "motors.1.limits.tau", "torque range");
   expect_error(with("motors.1.damping_kd=9"), "motors.1.damping_kd", "kd limit");
   expect_error(with("motors.0.ranges.t=.nan"), "motors.0.ranges.t", "finite");
+  expect_error(with("motors.0.reply_bytes=7"), "motors.0.reply_bytes", "6 (Katz firmware) or 8 (CubeMars)");
   expect_error(with("safety.motor_silent_ticks=0"), "safety.motor_silent_ticks", ">= 1");
   expect_error(with("safety.solver_failure_ticks=-1"), "safety.solver_failure_ticks", "out of range");
   expect_error(with("safety.reactions.gremlins=fault"), "safety.reactions.gremlins", "unknown fault");

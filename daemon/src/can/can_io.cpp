@@ -26,6 +26,7 @@ hw::MotorModel model_of(const MotorConfig& m) {
   mm.ranges.kd = {0.0, m.ranges.kd_max};
   mm.ranges.torque = {-m.ranges.t_max, m.ranges.t_max};
   mm.ranges.current = {-m.ranges.t_max, m.ranges.t_max};
+  mm.reply_bytes = m.reply_bytes;
   return mm;
 }
 

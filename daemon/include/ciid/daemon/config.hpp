@@ -41,6 +41,7 @@ struct MotorConfig {
   double offset = 0.0;      // joint position at motor zero, rad
   double gear_ratio = 1.0;  // motor turns per joint turn
   MotorRanges ranges{};
+  int reply_bytes = 6;       // MIT reply length: 6 (Katz firmware), 8 (CubeMars: + temperature, error)
   JointLimit joint_limit{};  // joint side, checked by the fault monitor
   CommandLimits command{};   // joint side, enforced by the command filter
 };
