@@ -108,8 +108,9 @@ inline Csv read_csv(const std::string& path) {
   return c;
 }
 
-// Everything one run must show on its own.
-inline void check_run(const Pair& p, const Csv& t) {
+// Everything one run must show on its own. Rows before `first_active` are only checked for
+// completeness (over CAN tick 0 has no motor reply yet, so the daemon activates at tick 1).
+inline void check_run(const Pair& p, const Csv& t, std::size_t first_active = 0) {
   SCOPED_TRACE(p.dir);
   const std::string dlog = ciid::test::read_file(p.dir + "/ciidd.log");
   const std::string slog = ciid::test::read_file(p.dir + "/sim.log");
@@ -134,6 +135,7 @@ inline void check_run(const Pair& p, const Csv& t) {
   for (std::size_t k = 0; k < t.rows.size(); ++k) {
     ASSERT_EQ(t.rows[k][static_cast<std::size_t>(seq)], std::to_string(k + 1)) << "a tick is missing";
     ASSERT_NEAR(t.num(k, time), static_cast<double>(k) * 1e-3, 1e-12) << "lockstep clock at row " << k;
+    if (k < first_active) continue;
     ASSERT_EQ(t.rows[k][static_cast<std::size_t>(mode)], "1") << "not active at tick " << k;  // MODE_ACTIVATE
     // qpcc::Status: 1 Solved, 2 MaxIterations (both give usable torques); never a failure.
     const double st = t.num(k, status);

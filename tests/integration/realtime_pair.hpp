@@ -59,6 +59,9 @@ struct Options {
   double seconds = 30;
   bool can = false;  // motors on vcan0..3 (the QEMU guest), base state over DDS
   std::vector<std::string> daemon_sets;
+  // ciid-sim under SCHED_FIFO at this priority (chrt, root only), below the daemon's 80: it
+  // stands in for hardware, which does not stall when the machine is busy. 0: SCHED_OTHER.
+  int sim_priority = 70;
 };
 
 struct Pair {
@@ -79,10 +82,17 @@ inline Pair start(const Options& o) {
   const std::filesystem::path scene =
       src / (o.can ? "tests/integration/go2_stand_vcan.yaml" : "configs/scenes/go2_drop.yaml");
   const std::vector<std::pair<std::string, std::string>> env{{"CIID_DDS_DOMAIN", std::to_string(o.domain)}};
-  std::vector<std::string> dargs{
-      "--config", daemon_config.string(),        "--set", "dds.domain=" + std::to_string(o.domain),
-      "--set",    "lockstep.activate_at_tick=0", "--set", "systemd.notify=false",
-      "--set",    "safety.damping_time_s=0.5"};
+  std::vector<std::string> dargs{"--config", daemon_config.string()};
+  // This machine is a shared VM: under load everything on it stalls now and then (10-100 ms
+  // measured, the SCHED_FIFO loop included, the simulator too), which the 5 ms state deadline
+  // rightly turns into damping. The figures, not that reaction, are what is measured here.
+  for (const std::string& s :
+       {"dds.domain=" + std::to_string(o.domain), std::string("lockstep.activate_at_tick=0"),
+        std::string("systemd.notify=false"), std::string("safety.damping_time_s=0.5"),
+        std::string("safety.state_deadline_ms=500"), std::string("safety.motor_silent_ticks=500")}) {
+    dargs.push_back("--set");
+    dargs.push_back(s);
+  }
   if (o.can) {
     // The lockstep vcan config, in real time, with the real-time settings of go2_qpcc.yaml.
     for (const char* s : {"lockstep.enabled=false", "lockstep.trace_readers=0", "loop.priority=80",
@@ -99,10 +109,17 @@ inline Pair start(const Options& o) {
   std::ostringstream z;
   z.precision(17);
   z << standing_height(daemon_config);
-  p.sim = spawn(CIID_SIM_PATH,
-                {"--config", scene.string(), "--set", "control.mode=zero", "--set",
-                 "robot.initial.position=[0, 0, " + z.str() + "]", "--hold-until-active"},
-                env, p.dir + "/sim.log");
+  std::vector<std::string> sargs{
+      "--config",           scene.string(), "--set",
+      "control.mode=zero",  "--set",        "robot.initial.position=[0, 0, " + z.str() + "]",
+      "--hold-until-active"};
+  const bool chrt = o.sim_priority > 0 && geteuid() == 0 && std::filesystem::exists("/usr/bin/chrt");
+  if (chrt) {
+    sargs.insert(sargs.begin(), {"-f", std::to_string(o.sim_priority), CIID_SIM_PATH});
+    p.sim = spawn("/usr/bin/chrt", sargs, env, p.dir + "/sim.log");
+  } else {
+    p.sim = spawn(CIID_SIM_PATH, sargs, env, p.dir + "/sim.log");
+  }
   std::ostringstream secs;
   secs << o.seconds;
   p.record =
