@@ -301,9 +301,9 @@ DaemonConfig parse_config(const YAML::Node& root, const std::filesystem::path& f
                           const std::vector<std::string>& overridden_keys) {
   const Reader r(file.string(), overridden_keys);
   if (!root.IsMap()) r.fail("", root, "the file must be a YAML mapping");
-  r.only_keys(
-      root, "",
-      {"robot", "io", "loop", "dds", "motors", "safety", "controller", "systemd", "shutdown", "lockstep"});
+  r.only_keys(root, "",
+              {"robot", "io", "loop", "dds", "motors", "safety", "controller", "systemd", "shutdown",
+               "lockstep", "targets"});
   DaemonConfig c;
   c.file = file;
 
@@ -417,8 +417,9 @@ DaemonConfig parse_config(const YAML::Node& root, const std::filesystem::path& f
   c.systemd.status_period_s = r.positive(sd, "systemd", "status_period_s", 1.0);
 
   const YAML::Node ls = root["lockstep"];
-  r.only_keys(ls, "lockstep",
-              {"enabled", "timeout_ms", "start_timeout_s", "trace_readers", "activate_at_tick"});
+  r.only_keys(
+      ls, "lockstep",
+      {"enabled", "timeout_ms", "start_timeout_s", "trace_readers", "activate_at_tick", "wait_for_targets"});
   c.lockstep.enabled = r.get<bool>(ls, "lockstep", "enabled", false);
   c.lockstep.timeout_ns = static_cast<std::int64_t>(r.positive(ls, "lockstep", "timeout_ms", 1000.0) * 1e6);
   c.lockstep.start_timeout_s = r.positive(ls, "lockstep", "start_timeout_s", 30.0);
@@ -428,6 +429,16 @@ DaemonConfig parse_config(const YAML::Node& root, const std::filesystem::path& f
     r.fail("lockstep.activate_at_tick", ls["activate_at_tick"], "must be -1 (off) or a tick >= 0");
   if (c.lockstep.enabled && c.io == IoMode::kLoopback)
     r.fail("lockstep.enabled", ls["enabled"], "lockstep needs a simulator: io.mode dds or can");
+  c.lockstep.wait_for_targets = r.get<bool>(ls, "lockstep", "wait_for_targets", false);
+  if (c.lockstep.wait_for_targets && !c.lockstep.enabled)
+    r.fail("lockstep.wait_for_targets", ls["wait_for_targets"], "needs lockstep.enabled: true");
+
+  const YAML::Node tg = root["targets"];
+  r.only_keys(tg, "targets", {"queue"});
+  const auto queue = r.get<std::int64_t>(tg, "targets", "queue", 64);
+  // 1..4096: each entry holds a whole TaskTargets (about 6 KB), preallocated.
+  if (queue < 1 || queue > 4096) r.fail("targets.queue", tg["queue"], "must be 1..4096 entries");
+  c.targets.queue = static_cast<std::size_t>(queue);
 
   const YAML::Node sh = root["shutdown"];
   r.only_keys(sh, "shutdown", {"timeout_s"});

@@ -28,8 +28,9 @@ bool DaemonCore::step(std::int64_t now_ns) noexcept {
   if (request == Request::kNone && !auto_activated_ && activate_at_tick_ >= 0 &&
       ticks_ >= static_cast<std::uint64_t>(activate_at_tick_) && sm_.mode() == Mode::kConfigured)
     request = Request::kActivate;
-  // Freshest targets win; the controller checks them and applies them in update().
-  if (io_.poll_targets(targets_in_)) controller_.offer_targets(targets_in_, now_ns);
+  // Every sample due this tick, in order (scheduled ones by tick, then the freshest "now" one):
+  // the controller checks each and the last one per task is applied in update().
+  while (io_.poll_targets(targets_in_)) controller_.offer_targets(targets_in_, now_ns);
 
   FaultInputs fi;
   fi.now_ns = now_ns;

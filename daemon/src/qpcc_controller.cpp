@@ -105,8 +105,6 @@ std::unique_ptr<QpccController> QpccController::from_config(const DaemonConfig& 
       new control::Controller(control::Controller::from_yaml(path.string())));
 
   const dynamics::Model& m = ctrl->model();
-  if (!m.floating_base)
-    throw ConfigError(path.string(), "robot.floating_base", "ciidd drives floating-base robots only for now");
   std::vector<int> map;
   std::set<int> seen;
   for (std::size_t i = 0; i < cfg.motors.size(); ++i) {
@@ -154,7 +152,8 @@ bool QpccController::convert(const TaskTargetInput& in, std::size_t task,
   const control::TaskSpec& spec = ctrl_->tasks()[task];
   if (in.kind != kind_of(spec.type) || in.gains_override) return false;
   if (!finite3(in.position) || !finite3(in.linear_velocity) || !finite3(in.angular_velocity) ||
-      !finite3(in.force))
+      !finite3(in.force) || !finite3(in.linear_acceleration) || !finite3(in.angular_acceleration) ||
+      !std::isfinite(in.weight_scale) || in.weight_scale < 0.0)
     return false;
   const Eigen::Vector3d p(in.position[0], in.position[1], in.position[2]);
   const Eigen::Vector3d lin(in.linear_velocity[0], in.linear_velocity[1], in.linear_velocity[2]);
@@ -168,16 +167,22 @@ bool QpccController::convert(const TaskTargetInput& in, std::size_t task,
     if (!std::isfinite(norm) || std::abs(norm - 1.0) > 1e-3) return false;
     R = q.normalized().toRotationMatrix();
   }
-  out.weight_scale = in.active ? 1.0 : 0.0;
+  out.weight_scale = in.active ? in.weight_scale : 0.0;
+  const Eigen::Vector3d lin_a(in.linear_acceleration[0], in.linear_acceleration[1],
+                              in.linear_acceleration[2]);
+  const Eigen::Vector3d ang_a(in.angular_acceleration[0], in.angular_acceleration[1],
+                              in.angular_acceleration[2]);
   switch (in.kind) {
     case TaskKind::kFramePosition:
     case TaskKind::kCom:
       out.position = p;
       out.velocity.head<3>() = lin;
+      out.acceleration.head<3>() = lin_a;
       break;
     case TaskKind::kFrameOrientation:
       out.rotation = R;
       out.velocity.tail<3>() = ang;
+      out.acceleration.tail<3>() = ang_a;
       break;
     case TaskKind::kFramePose:
     case TaskKind::kBasePose:
@@ -185,6 +190,8 @@ bool QpccController::convert(const TaskTargetInput& in, std::size_t task,
       out.rotation = R;
       out.velocity.head<3>() = lin;
       out.velocity.tail<3>() = ang;
+      out.acceleration.head<3>() = lin_a;
+      out.acceleration.tail<3>() = ang_a;
       break;
     case TaskKind::kPosture: {
       const auto na = static_cast<std::size_t>(ctrl_->na());
@@ -309,8 +316,10 @@ void QpccController::fill_report() noexcept {
 
 void QpccController::pack(const RobotState& s) noexcept {
   const int oq = ctrl_->model().joint_q_offset(), ov = ctrl_->model().joint_v_offset();
-  for (int k = 0; k < 7; ++k) state_.q[k] = s.base_q[static_cast<std::size_t>(k)];
-  for (int k = 0; k < 6; ++k) state_.v[k] = s.base_v[static_cast<std::size_t>(k)];
+  if (ctrl_->model().floating_base) {
+    for (int k = 0; k < 7; ++k) state_.q[k] = s.base_q[static_cast<std::size_t>(k)];
+    for (int k = 0; k < 6; ++k) state_.v[k] = s.base_v[static_cast<std::size_t>(k)];
+  }
   for (std::size_t i = 0; i < motor_to_joint_.size(); ++i) {
     state_.q[oq + motor_to_joint_[i]] = s.q[i];
     state_.v[ov + motor_to_joint_[i]] = s.dq[i];
@@ -333,7 +342,8 @@ bool QpccController::update(const RobotState& s, bool freeze_targets, std::span<
     std::fill(pending_set_.begin(), pending_set_.end(), std::uint8_t{0});
   }
   report_.valid = false;
-  if (!s.base_valid) {
+  // A floating base needs this tick's base state; a fixed base (an arm) has none.
+  if (ctrl_->model().floating_base && !s.base_valid) {
     ++failures_;
     return false;
   }

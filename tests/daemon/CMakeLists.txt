@@ -6,6 +6,7 @@ ciid_add_test(NAME test_daemon_command_filter SOURCES command_filter_test.cpp LI
 ciid_add_test(NAME test_daemon_fault_monitor SOURCES fault_monitor_test.cpp LIBS ciid::daemon ALLOC_COUNTER)
 ciid_add_test(NAME test_daemon_config SOURCES config_test.cpp LIBS ciid::daemon)
 ciid_add_test(NAME test_daemon_core SOURCES core_test.cpp LIBS ciid::daemon ALLOC_COUNTER)
+ciid_add_test(NAME test_daemon_target_queue SOURCES target_queue_test.cpp LIBS ciid::daemon ALLOC_COUNTER)
 if(TARGET ciid::transport)
   ciid_add_test(NAME test_daemon_dds_io SOURCES dds_io_test.cpp LIBS ciid::daemon ciid::transport)
 endif()

@@ -461,3 +461,195 @@ TEST(DdsIo, DiagnosticsCarrySolverAndLockstepCounters) {
   EXPECT_EQ(d.solve_time_max_us(), 4000.0);
   EXPECT_EQ(d.mode(), msg::MODE_ACTIVATE);
 }
+
+namespace {
+const tr::TopicSpec kSchedule{"ciid/target_schedule", tr::QosClass::diagnostics};
+// One base-pose target whose height tags it; stamped for `at` (0: now).
+msg::TaskTargets base_target(std::uint64_t at, double z, std::uint64_t seq) {
+  msg::TaskTargets t{};
+  t.header().stamp_ns(tr::monotonic_ns());
+  t.header().seq(seq);
+  t.apply_at_tick(at);
+  t.n(1);
+  tr::set_name(t.tasks()[0].name(), "base");
+  t.tasks()[0].kind(msg::TASK_BASE_POSE);
+  t.tasks()[0].active(1);
+  t.tasks()[0].position()[2] = z;
+  t.tasks()[0].orientation()[3] = 1.0;
+  t.tasks()[0].weight_scale(0.25);
+  t.tasks()[0].linear_acceleration()[2] = -3.0;
+  return t;
+}
+}  // namespace
+
+TEST(DdsIo, ScheduledTargetsAreHeldUntilTheirTickAndAFullQueueDrops) {
+  const std::string ns = "ciid_schedule_test_" + std::to_string(getpid());
+  tr::Participant cli = fake_participant(ns);
+  tr::PublisherOptions po;
+  po.topic = kSchedule;
+  tr::Publisher<msg::TaskTargets> sched(cli, po);
+  tr::Publisher<msg::TaskTargets> latched(cli);
+  DdsIoOptions o = options(ns, false);
+  o.target_queue = 4;
+  DdsIo io(o);
+  ASSERT_TRUE(sched.wait_for_matched(1, 10s));
+  ASSERT_TRUE(latched.wait_for_matched(1, 10s));
+  RobotState s;
+  s.resize(kN);
+  TargetsInput in;
+  // Out of order on the schedule topic; one on the latched topic for tick 4.
+  ASSERT_TRUE(sched.write(base_target(5, 0.5, 1)));
+  ASSERT_TRUE(sched.write(base_target(3, 0.3, 2)));
+  ASSERT_TRUE(sched.write(base_target(0, 0.1, 3)));  // now
+  ASSERT_TRUE(latched.write(base_target(4, 0.4, 1)));
+  io.read(0, s);  // tick 0
+  // The "now" sample is due at tick 0, the others wait.
+  ASSERT_TRUE(eventually([&] { return io.poll_targets(in); }));
+  EXPECT_EQ(in.tasks[0].position[2], 0.1);
+  EXPECT_EQ(in.tasks[0].weight_scale, 0.25);
+  EXPECT_EQ(in.tasks[0].linear_acceleration[2], -3.0);
+  // Let the latched sample land too, then nothing more is due at tick 0.
+  std::this_thread::sleep_for(200ms);
+  EXPECT_FALSE(io.poll_targets(in));
+  std::vector<double> got;  // tag of each handover, by tick
+  std::vector<std::uint64_t> at;
+  for (std::uint64_t tick = 1; tick <= 6; ++tick) {
+    io.read(0, s);
+    while (io.poll_targets(in)) {
+      got.push_back(in.tasks[0].position[2]);
+      at.push_back(tick);
+    }
+  }
+  ASSERT_EQ(got.size(), 3u);
+  EXPECT_EQ(got[0], 0.3);
+  EXPECT_EQ(at[0], 3u);
+  EXPECT_EQ(got[1], 0.4);
+  EXPECT_EQ(at[1], 4u);
+  EXPECT_EQ(got[2], 0.5);
+  EXPECT_EQ(at[2], 5u);
+  EXPECT_EQ(io.targets_dropped(), 0u);
+  EXPECT_EQ(io.targets_late(), 0u);
+  EXPECT_GE(io.target_queue_high_water(), 3u);
+  // One for tick 2, arriving at tick 6: handed over at once and counted late.
+  ASSERT_TRUE(sched.write(base_target(2, 9.0, 4)));
+  ASSERT_TRUE(eventually([&] { return io.poll_targets(in); }));
+  EXPECT_EQ(in.tasks[0].position[2], 9.0);
+  EXPECT_EQ(io.targets_late(), 1u);
+  // Five for the future into a queue of four: the fifth is dropped and counted, the four kept.
+  for (std::uint64_t k = 0; k < 5; ++k) ASSERT_TRUE(sched.write(base_target(100 + k, 1.0 + k, 5 + k)));
+  ASSERT_TRUE(eventually([&] {
+    io.poll_targets(in);  // drains; nothing is due
+    return io.targets_dropped() == 1;
+  }));
+  for (std::uint64_t tick = 7; tick <= 104; ++tick) io.read(0, s);
+  int handed = 0;
+  while (io.poll_targets(in)) EXPECT_EQ(in.tasks[0].position[2], 1.0 + handed++);
+  EXPECT_EQ(handed, 4);
+  EXPECT_EQ(io.target_queue_high_water(), 4u);
+}
+
+TEST(DdsIo, LockstepWaitsForTheScheduledTargetsOfEachTick) {
+  const std::string ns = "ciid_lockstep_targets_" + std::to_string(getpid());
+  tr::Participant sim = fake_participant(ns);
+  tr::PublisherOptions sp;
+  sp.topic = kLockState;
+  tr::Publisher<msg::RobotState> state_pub(sim, sp);
+  tr::PublisherOptions po;
+  po.topic = kSchedule;
+  tr::Publisher<msg::TaskTargets> sched(sim, po);
+  DdsIoOptions o = options(ns, true);
+  o.wait_for_targets = true;
+  DdsIo io(o);
+  ASSERT_TRUE(state_pub.wait_for_matched(1, 10s));
+  ASSERT_TRUE(sched.wait_for_matched(1, 10s));
+  std::atomic<bool> stop{false};
+  RobotState s;
+  s.resize(kN);
+  TargetsInput in;
+  // Tick 0: the state is there, the targets are not: the wait runs out (counted) and the tick
+  // runs on the state.
+  ASSERT_TRUE(state_pub.write(robot_state(0, 0.1)));
+  auto now = static_cast<std::int64_t>(tr::monotonic_ns());
+  ASSERT_TRUE(io.wait_for_tick(0, now + 300'000'000, stop));
+  EXPECT_GE(static_cast<std::int64_t>(tr::monotonic_ns()) - now, 250'000'000);
+  EXPECT_EQ(io.target_wait_timeouts(), 1u);
+  io.read(kLockstepEpochNs, s);
+  EXPECT_EQ(s.q[0], 0.1);
+  EXPECT_FALSE(io.poll_targets(in));
+  // Tick 1: the targets of ticks 1 and 2 come from another thread after 100 ms; the wait ends
+  // when they are there, and tick 1 gets exactly its own.
+  ASSERT_TRUE(state_pub.write(robot_state(1, 0.2)));
+  std::thread late([&] {
+    std::this_thread::sleep_for(100ms);
+    sched.write(base_target(1, 1.1, 1));
+    sched.write(base_target(2, 1.2, 2));
+  });
+  now = static_cast<std::int64_t>(tr::monotonic_ns());
+  ASSERT_TRUE(io.wait_for_tick(1, now + 5'000'000'000, stop));
+  const auto waited = static_cast<std::int64_t>(tr::monotonic_ns()) - now;
+  late.join();
+  EXPECT_GE(waited, 50'000'000);
+  EXPECT_LT(waited, 4'000'000'000);
+  EXPECT_EQ(io.target_wait_timeouts(), 1u);
+  io.read(kLockstepEpochNs + 1'000'000, s);
+  ASSERT_TRUE(io.poll_targets(in));
+  EXPECT_EQ(in.tasks[0].position[2], 1.1);
+  EXPECT_FALSE(io.poll_targets(in)) << "tick 2's target waits for tick 2";
+  // Tick 2: its targets are already there; only the state is waited for.
+  ASSERT_TRUE(state_pub.write(robot_state(2, 0.3)));
+  now = static_cast<std::int64_t>(tr::monotonic_ns());
+  ASSERT_TRUE(io.wait_for_tick(2, now + 5'000'000'000, stop));
+  io.read(kLockstepEpochNs + 2'000'000, s);
+  ASSERT_TRUE(io.poll_targets(in));
+  EXPECT_EQ(in.tasks[0].position[2], 1.2);
+  EXPECT_EQ(io.targets_late(), 0u);
+}
+
+TEST(DdsIo, TraceCarriesTheSimulatorsMeasuredContacts) {
+  const std::string ns = "ciid_measured_test_" + std::to_string(getpid());
+  tr::Participant sim = fake_participant(ns);
+  tr::Publisher<msg::RobotState> state_pub(sim);
+  tr::SubscriberOptions<msg::Trace> to;
+  to.limits.joints = kN;
+  to.queue = true;
+  tr::Subscriber<msg::Trace> trace_sub(sim, to);
+  DdsIo io(options(ns, false));
+  ASSERT_TRUE(state_pub.wait_for_matched(1, 10s));
+  ASSERT_TRUE(trace_sub.wait_for_matched(1, 10s));
+  msg::RobotState st = robot_state(7, 0.1);
+  st.n_measured_contacts(2);
+  st.measured_force()[0] = {1.0, 2.0, 30.0};
+  st.measured_force()[1] = {0.0, 0.0, 5.0};
+  st.measured_gap()[0] = -2e-4;
+  st.measured_gap()[1] = 3e-3;
+  RobotState s;
+  s.resize(kN);
+  std::vector<JointCommand> cmd(kN);
+  // Best effort: sent until it lands.
+  std::uint64_t seq = 1;
+  ASSERT_TRUE(eventually([&] {
+    st.header().seq(seq++);
+    state_pub.write(st);
+    std::this_thread::sleep_for(2ms);
+    io.read(0, s);
+    return s.replied[0] == 1;
+  }));
+  TraceInput ti;
+  ti.state = &s;
+  ti.command = cmd;
+  io.trace(ti);
+  msg::Trace t;
+  ASSERT_TRUE(eventually([&] { return trace_sub.pop(t); }));
+  EXPECT_EQ(t.measured_force_valid()[0], 1);
+  EXPECT_EQ(t.measured_force_valid()[1], 1);
+  EXPECT_EQ(t.measured_force_valid()[2], 0);
+  EXPECT_EQ(t.measured_force()[0][2], 30.0);
+  EXPECT_EQ(t.measured_force()[0][1], 2.0);
+  EXPECT_EQ(t.measured_force()[1][2], 5.0);
+  EXPECT_EQ(t.measured_gap()[0], -2e-4);
+  // A tick without a new state claims nothing.
+  io.read(0, s);
+  io.trace(ti);
+  ASSERT_TRUE(eventually([&] { return trace_sub.pop(t); }));
+  EXPECT_EQ(t.measured_force_valid()[0], 0);
+}

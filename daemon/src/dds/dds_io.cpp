@@ -9,7 +9,9 @@
 #include <cmath>
 #include <thread>
 
+#include "ciid/daemon/target_queue.hpp"
 #include "ciid/transport/endpoints.hpp"
+#include "ciid/transport/handoff.hpp"
 #include "ciid/transport/participant.hpp"
 
 namespace ciid::daemon {
@@ -31,6 +33,8 @@ DdsIoOptions dds_io_options(const DaemonConfig& c) {
   o.lockstep = c.lockstep.enabled;
   o.base_deadline_ns = c.safety.thresholds.state_deadline_ns;
   o.period_ns = c.loop.period_ns;
+  o.target_queue = c.targets.queue;
+  o.wait_for_targets = c.lockstep.enabled && c.lockstep.wait_for_targets;
   return o;
 }
 
@@ -73,6 +77,12 @@ double us(std::int64_t ns) { return static_cast<double>(ns) * 1e-3; }
 constexpr tr::TopicSpec kLockstepState{"ciid/state", tr::QosClass::diagnostics};
 constexpr tr::TopicSpec kLockstepBase{"ciid/base_state", tr::QosClass::diagnostics};
 constexpr tr::TopicSpec kLockstepCommand{"ciid/command", tr::QosClass::diagnostics};
+// Scheduled targets: reliable and in order, every sample delivered (KEEP_LAST 10: a sender keeps
+// fewer than 10 unacknowledged samples in flight, docs/daemon.md "Scheduled targets").
+constexpr tr::TopicSpec kTargetSchedule{"ciid/target_schedule", tr::QosClass::diagnostics};
+// Listener → loop handoff of schedule samples; the loop drains it every tick (and while waiting
+// in lockstep), so it holds what arrives within one tick. Full: dropped and counted.
+constexpr std::size_t kScheduleHandoff = 32;
 // While waiting, the last command is sent again this often: a sample written before the
 // simulator's reader matched is gone (volatile), and the simulator ignores a command it has.
 constexpr std::int64_t kResendNs = 100'000'000;
@@ -103,6 +113,34 @@ tr::SubscriberOptions<T> sync_options(const DdsIoOptions& o, std::atomic<std::ui
   }
   return s;
 }
+
+void to_input(const msg::TaskTargets& m, TargetsInput& out) noexcept {
+  out.n = std::min<std::uint32_t>(m.n(), static_cast<std::uint32_t>(kMaxTasks));
+  for (std::size_t i = 0; i < out.n; ++i) {
+    const msg::TaskTarget& t = m.tasks()[i];
+    TaskTargetInput& e = out.tasks[i];
+    for (std::size_t k = 0; k < kNameLen; ++k) e.name[k] = static_cast<char>(t.name()[k]);
+    e.name[kNameLen - 1] = 0;
+    e.kind = static_cast<TaskKind>(t.kind());
+    e.active = t.active() != 0;
+    e.gains_override = t.gains_override() != 0;
+    for (std::size_t k = 0; k < 3; ++k) {
+      e.position[k] = t.position()[k];
+      e.linear_velocity[k] = t.linear_velocity()[k];
+      e.angular_velocity[k] = t.angular_velocity()[k];
+      e.force[k] = t.force()[k];
+      e.linear_acceleration[k] = t.linear_acceleration()[k];
+      e.angular_acceleration[k] = t.angular_acceleration()[k];
+    }
+    for (std::size_t k = 0; k < 4; ++k) e.orientation[k] = t.orientation()[k];
+    for (std::size_t k = 0; k < kMaxJoints; ++k) e.joint_positions[k] = t.joint_positions()[k];
+    e.kp = t.kp();
+    e.kd = t.kd();
+    e.weight = t.weight();
+    // 0 is "not set" (senders from before the field existed): the configured weight.
+    e.weight_scale = t.weight_scale() == 0.0 ? 1.0 : t.weight_scale();
+  }
+}
 }  // namespace
 
 struct DdsIo::Impl {
@@ -114,7 +152,18 @@ struct DdsIo::Impl {
         trace(participant),
         diagnostics(participant),
         start_ns(static_cast<std::int64_t>(ciid::transport::monotonic_ns())),
-        period_ns(o.period_ns) {
+        period_ns(o.period_ns),
+        queue(o.target_queue) {
+    tr::SubscriberOptions<msg::TaskTargets> so;
+    so.topic = kTargetSchedule;
+    // Listener thread: every accepted sample into the handoff (the triple buffer behind
+    // update() would skip samples), then wake a loop waiting for it in lockstep.
+    so.on_sample = [this](const msg::TaskTargets& m) {
+      if (!schedule_ring.push(m)) handoff_dropped.fetch_add(1, std::memory_order_relaxed);
+      arrivals.fetch_add(1, std::memory_order_release);
+      futex_wake(arrivals);
+    };
+    schedule = std::make_unique<Subscriber<msg::TaskTargets>>(participant, so);
     if (o.joint_io) {
       state = std::make_unique<Subscriber<msg::RobotState>>(
           participant, sync_options<msg::RobotState>(o, &arrivals, kLockstepState));
@@ -130,6 +179,9 @@ struct DdsIo::Impl {
       command = std::make_unique<Publisher<msg::MotorCommand>>(participant, po);
     }
   }
+
+  // The schedule listener writes into members declared after it: stop it first.
+  ~Impl() { schedule.reset(); }
 
   static ciid::transport::ParticipantOptions make_participant(const DdsIoOptions& o) {
     ciid::transport::ParticipantOptions p;
@@ -153,6 +205,7 @@ struct DdsIo::Impl {
   std::unique_ptr<Subscriber<msg::BaseStateStamped>> base;
   Subscriber<msg::ModeRequest> mode;
   Subscriber<msg::TaskTargets> targets;
+  std::unique_ptr<Subscriber<msg::TaskTargets>> schedule;
   std::unique_ptr<Publisher<msg::MotorCommand>> command;
   Publisher<msg::Trace> trace;
   Publisher<msg::Diagnostics> diagnostics;
@@ -164,6 +217,47 @@ struct DdsIo::Impl {
   msg::ModeRequest req{};
   msg::TaskTargets tgt{};
   std::uint64_t cmd_seq = 0, trace_seq = 0;
+  msg::TaskTargets sched{};  // drain buffer
+  TargetsInput scratch{};
+  TargetQueue queue;
+  tr::SpscRing<msg::TaskTargets, kScheduleHandoff> schedule_ring;
+  std::atomic<std::uint64_t> handoff_dropped{0};
+  bool schedule_any = false;  // a schedule sample arrived
+  bool schedule_live = true;
+  std::uint64_t schedule_seq = 0, schedule_stamp = 0;  // of the last schedule sample taken  // lockstep waits
+                                                       // for it (false after it went silent)
+  std::uint64_t schedule_horizon = 0;                  // the latest tick a schedule sample was for
+  bool latched_now = false;                            // tgt holds an rt/ciid/targets sample due this tick
+  std::atomic<std::uint64_t> late{0}, dropped{0}, wait_timeouts{0};
+  std::atomic<std::size_t> high_water{0};
+  // Measured contacts of the latest state (RobotState.measured_*), for the trace.
+  std::uint32_t n_measured = 0;
+  double measured_force[kMaxContacts][3] = {};
+  double measured_gap[kMaxContacts] = {};
+
+  // Loop thread. Moves the schedule samples that arrived into the queue; "now" (0) means `tick`.
+  void drain_schedule(std::uint64_t now_tick) noexcept {
+    while (schedule_ring.pop(sched)) {
+      // A sender may repeat a sample until it sees it used (a sample written before this
+      // reader matched is lost): the same seq and stamp again is that copy, not a new target.
+      if (sched.header().seq() == schedule_seq && sched.header().stamp_ns() == schedule_stamp) continue;
+      schedule_seq = sched.header().seq();
+      schedule_stamp = sched.header().stamp_ns();
+      const std::uint64_t at = sched.apply_at_tick() == 0 ? now_tick : sched.apply_at_tick();
+      schedule_any = true;
+      schedule_live = true;
+      schedule_horizon = std::max(schedule_horizon, at);
+      to_input(sched, scratch);
+      queue.push(at, scratch);
+    }
+    publish_counters();
+  }
+  void publish_counters() noexcept {
+    dropped.store(queue.dropped() + handoff_dropped.load(std::memory_order_relaxed),
+                  std::memory_order_relaxed);
+    late.store(queue.late(), std::memory_order_relaxed);
+    high_water.store(queue.high_water(), std::memory_order_relaxed);
+  }
   std::uint64_t tick = 0;       // the tick being run (read() counts them)
   bool reads = false;           // read() ran at least once
   bool lockstep_fresh = false;  // wait_for_tick() found this tick's state
@@ -180,17 +274,35 @@ bool DdsIo::wait_for_tick(std::uint64_t tick, std::int64_t deadline_ns,
                           const std::atomic<bool>& stop) noexcept {
   Impl& d = *impl_;
   std::int64_t next_resend = static_cast<std::int64_t>(tr::monotonic_ns()) + kResendNs;
+  bool state = false;
   for (;;) {
     // Read the word before looking: a sample landing after the look changes it, so the futex
     // wait below returns at once instead of missing the wake-up.
     const std::uint32_t seen = d.arrivals.load(std::memory_order_acquire);
     // Older ticks (a state sent again while we were already past it) are skipped.
-    if (d.update_sync() && d.latest_tick() == tick) {
+    if (!state && d.update_sync() && d.latest_tick() == tick) state = true;
+    // Reliable, in-order delivery from one writer: once a sample for tick >= k is here, every
+    // earlier one is too, so the targets of tick k are complete.
+    bool targets = true;
+    if (d.opt.wait_for_targets) {
+      d.drain_schedule(tick);
+      targets = !d.schedule_live || (d.schedule_any && d.schedule_horizon >= tick);
+    }
+    if (state && targets) {
       d.lockstep_fresh = true;
       return true;
     }
     const auto now = static_cast<std::int64_t>(tr::monotonic_ns());
-    if (now >= deadline_ns || stop.load(std::memory_order_relaxed)) return false;
+    if (now >= deadline_ns || stop.load(std::memory_order_relaxed)) {
+      if (!state) return false;
+      // The state came, the targets did not: run the tick on the state (counted; the run is no
+      // longer the script's). A source that had been sending is taken to have finished (its
+      // script ended, or it died): later ticks no longer wait, until it sends again.
+      d.wait_timeouts.fetch_add(1, std::memory_order_relaxed);
+      if (d.schedule_any) d.schedule_live = false;
+      d.lockstep_fresh = true;
+      return true;
+    }
     if (now >= next_resend) {
       if (d.command && d.command_sent) d.command->publish(d.cmd);
       next_resend = now + kResendNs;
@@ -210,6 +322,8 @@ bool DdsIo::wait_for_peers(std::uint32_t trace_readers, std::chrono::millisecond
   if (d.base && !d.base->wait_for_matched(1, left())) return false;
   if (d.command && !d.command->wait_for_matched(1, left())) return false;
   if (trace_readers > 0 && !d.trace.wait_for_matched(trace_readers, left())) return false;
+  // The script's writer too, so tick 0 does not run before its first targets can arrive.
+  if (d.opt.wait_for_targets && !d.schedule->wait_for_matched(1, left())) return false;
   return true;
 }
 
@@ -247,6 +361,13 @@ void DdsIo::read(std::int64_t now_ns, RobotState& s) noexcept {
     s.stamp_ns = d.opt.lockstep ? now_ns : static_cast<std::int64_t>(m.header().stamp_ns());
     s.base_valid = m.has_base() == 1;
     if (s.base_valid) copy_base(m.base(), s);
+    d.n_measured = std::min<std::uint32_t>(m.n_measured_contacts(), static_cast<std::uint32_t>(kMaxContacts));
+    for (std::size_t c = 0; c < d.n_measured; ++c) {
+      for (std::size_t k = 0; k < 3; ++k) d.measured_force[c][k] = m.measured_force()[c][k];
+      d.measured_gap[c] = m.measured_gap()[c];
+    }
+  } else {
+    d.n_measured = 0;  // no state this tick: nothing measured to claim
   }
   std::fill(s.replied.begin(), s.replied.end(), static_cast<std::uint8_t>(fresh ? 1 : 0));
   s.bus_off = false;
@@ -287,30 +408,27 @@ Request DdsIo::poll_request() noexcept {
 
 bool DdsIo::poll_targets(TargetsInput& out) noexcept {
   Impl& d = *impl_;
-  if (!d.targets.read_latest(d.tgt)) return false;
-  const msg::TaskTargets& m = d.tgt;
-  out.n = std::min<std::uint32_t>(m.n(), static_cast<std::uint32_t>(kMaxTasks));
-  for (std::size_t i = 0; i < out.n; ++i) {
-    const msg::TaskTarget& t = m.tasks()[i];
-    TaskTargetInput& e = out.tasks[i];
-    for (std::size_t k = 0; k < kNameLen; ++k) e.name[k] = static_cast<char>(t.name()[k]);
-    e.name[kNameLen - 1] = 0;
-    e.kind = static_cast<TaskKind>(t.kind());
-    e.active = t.active() != 0;
-    e.gains_override = t.gains_override() != 0;
-    for (std::size_t k = 0; k < 3; ++k) {
-      e.position[k] = t.position()[k];
-      e.linear_velocity[k] = t.linear_velocity()[k];
-      e.angular_velocity[k] = t.angular_velocity()[k];
-      e.force[k] = t.force()[k];
+  // Take what arrived; park what is for a later tick.
+  d.drain_schedule(d.tick);
+  if (d.targets.read_latest(d.tgt)) {
+    if (d.tgt.apply_at_tick() > d.tick) {
+      to_input(d.tgt, d.scratch);
+      d.queue.push(d.tgt.apply_at_tick(), d.scratch);
+      d.publish_counters();
+    } else {
+      d.latched_now = true;
     }
-    for (std::size_t k = 0; k < 4; ++k) e.orientation[k] = t.orientation()[k];
-    for (std::size_t k = 0; k < kMaxJoints; ++k) e.joint_positions[k] = t.joint_positions()[k];
-    e.kp = t.kp();
-    e.kd = t.kd();
-    e.weight = t.weight();
   }
-  return true;
+  // Due scheduled entries first (earliest first), the freshest "now" sample last: it wins.
+  if (d.queue.pop_due(d.tick, out)) {
+    d.publish_counters();
+    return true;
+  }
+  if (std::exchange(d.latched_now, false)) {
+    to_input(d.tgt, out);
+    return true;
+  }
+  return false;
 }
 
 void DdsIo::write(std::span<const JointCommand> c, bool enable, Mode mode) noexcept {
@@ -359,6 +477,12 @@ void DdsIo::trace(const TraceInput& t) noexcept {
     m.base().angular_velocity()[k] = s.base_v[3 + k];
   }
   for (std::size_t k = 0; k < 4; ++k) m.base().orientation()[k] = s.base_q[3 + k];
+  for (std::size_t c = 0; c < kMaxContacts; ++c) {
+    const bool valid = c < d.n_measured;
+    m.measured_force_valid()[c] = valid ? 1 : 0;
+    for (std::size_t k = 0; k < 3; ++k) m.measured_force()[c][k] = valid ? d.measured_force[c][k] : 0.0;
+    m.measured_gap()[c] = valid ? d.measured_gap[c] : 0.0;
+  }
   m.mode(mode_code(t.mode));
   m.tick_duration_us(us(t.tick_duration_ns));
   m.wakeup_latency_us(us(t.wake_latency_ns));
@@ -409,12 +533,15 @@ void DdsIo::publish_diagnostics(const DiagnosticsInput& in) noexcept {
   m.overruns(in.overruns);
   const auto sc = d.state ? d.state->counters() : d.base->counters();
   const auto tc = d.targets.counters();
-  m.samples_rejected(sc.rejected + tc.rejected);
+  const auto sched = d.schedule->counters();
+  m.samples_rejected(sc.rejected + tc.rejected + sched.rejected);
   m.samples_lost(sc.lost);
   m.controller_failures(in.core.controller_failures);
   m.targets_accepted(in.core.targets_accepted);
-  m.targets_rejected(in.core.targets_rejected + tc.rejected);
-  m.lockstep_timeouts(in.lockstep_timeouts);
+  m.targets_rejected(in.core.targets_rejected + tc.rejected + sched.rejected);
+  m.lockstep_timeouts(in.lockstep_timeouts + d.wait_timeouts.load(std::memory_order_relaxed));
+  m.targets_dropped(d.dropped.load(std::memory_order_relaxed));
+  m.targets_late(d.late.load(std::memory_order_relaxed));
   m.lockstep(in.lockstep ? 1u : 0u);
   m.rate_hz(in.rate_hz);
   m.wakeup_latency_p50_us(us(in.wake.p50_ns));
@@ -456,7 +583,17 @@ std::uint64_t DdsIo::samples_rejected() const noexcept {
   return impl_->state ? impl_->state->counters().rejected : impl_->base->counters().rejected;
 }
 std::uint64_t DdsIo::targets_rejected_by_transport() const noexcept {
-  return impl_->targets.counters().rejected;
+  return impl_->targets.counters().rejected + impl_->schedule->counters().rejected;
+}
+std::uint64_t DdsIo::targets_dropped() const noexcept {
+  return impl_->dropped.load(std::memory_order_relaxed);
+}
+std::uint64_t DdsIo::targets_late() const noexcept { return impl_->late.load(std::memory_order_relaxed); }
+std::uint64_t DdsIo::target_wait_timeouts() const noexcept {
+  return impl_->wait_timeouts.load(std::memory_order_relaxed);
+}
+std::size_t DdsIo::target_queue_high_water() const noexcept {
+  return impl_->high_water.load(std::memory_order_relaxed);
 }
 
 }  // namespace ciid::daemon

@@ -71,6 +71,16 @@ struct LockstepConfig {
   double start_timeout_s = 30.0;            // wait for the simulator (and trace readers) at start
   std::uint32_t trace_readers = 0;          // tick 0 waits until this many trace readers matched
   std::int64_t activate_at_tick = -1;       // >= 0: activate locally at this tick (deterministic)
+  // Tick k also waits (within timeout_ms) until rt/ciid/target_schedule has delivered a sample for
+  // tick >= k: a scripted target source becomes a lockstep participant (docs/daemon.md). Start-up
+  // waits for its writer; once it has sent and then stays silent for timeout_ms, ticks stop
+  // waiting for it (its script ended) until it sends again.
+  bool wait_for_targets = false;
+};
+
+// Task targets scheduled ahead (TaskTargets.apply_at_tick, docs/daemon.md "Scheduled targets").
+struct TargetsConfig {
+  std::size_t queue = 64;  // entries held until their tick; a full queue drops and counts
 };
 
 struct SystemdConfig {
@@ -91,6 +101,7 @@ struct DaemonConfig {
   YAML::Node controller;  // handed unchanged to the controller's own parser
   SystemdConfig systemd{};
   LockstepConfig lockstep{};
+  TargetsConfig targets{};
   double shutdown_timeout_s = 5.0;  // SIGTERM: longest wait for damping to finish before exiting
 };
 

@@ -64,7 +64,8 @@ class RobotIo {
   virtual Request poll_request() noexcept { return Request::kNone; }
   // Real-time safe: publish this tick's trace (no-op where there is nowhere to publish it).
   virtual void trace(const TraceInput&) noexcept {}
-  // Real-time safe: the freshest task targets received since the last call (true), else false.
+  // Real-time safe: one set of task targets due this tick (true), else false; called until false
+  // each tick (DdsIo: scheduled entries due by now in tick order, then the freshest "now" sample).
   virtual bool poll_targets(TargetsInput&) noexcept { return false; }
 };
 

@@ -8,6 +8,10 @@
 //   in:  rt/[ns/]ciid/base_state (BaseStateStamped)    base only (joints = false)
 //   in:  rt/[ns/]ciid/mode (ModeRequest)               mode requests (only those stamped after start)
 //   in:  rt/[ns/]ciid/targets (TaskTargets)            task targets for the controller (freshest wins)
+//   in:  rt/[ns/]ciid/target_schedule (TaskTargets)    targets for future ticks, every sample kept
+//        Either topic's apply_at_tick > the current tick holds the sample in a TargetQueue
+//        (options.target_queue entries) until that tick; poll_targets() hands over what is due,
+//        earliest first, then the freshest rt/ciid/targets sample meant for now.
 //   out: rt/[ns/]ciid/command (MotorCommand)           the filtered command (joints = true)
 //   out: rt/[ns/]ciid/trace (Trace)                    one sample per tick
 //   out: rt/[ns/]ciid/diagnostics (Diagnostics)        from the supervisor thread
@@ -38,6 +42,8 @@ struct DdsIoOptions {
   bool lockstep = false;
   std::int64_t base_deadline_ns = 5'000'000;  // can mode: an older base sample is not valid
   std::int64_t period_ns = 1'000'000;         // loop period (impulse → force in diagnostics)
+  std::size_t target_queue = 64;              // scheduled targets held (TargetsConfig::queue)
+  bool wait_for_targets = false;              // lockstep: tick k waits for a schedule sample >= k
 };
 
 DdsIoOptions dds_io_options(const DaemonConfig& c);
@@ -83,6 +89,11 @@ class DdsIo final : public RobotIo, public LockstepSync {
   std::uint32_t command_readers_matched() const noexcept;
   std::uint64_t samples_rejected() const noexcept;
   std::uint64_t targets_rejected_by_transport() const noexcept;
+  // Scheduled targets (RT-safe reads of loop-thread counters, exact once the loop stopped).
+  std::uint64_t targets_dropped() const noexcept;       // queue or handoff full
+  std::uint64_t targets_late() const noexcept;          // arrived after their tick
+  std::uint64_t target_wait_timeouts() const noexcept;  // lockstep ticks run without their targets
+  std::size_t target_queue_high_water() const noexcept;
 
  private:
   struct Impl;

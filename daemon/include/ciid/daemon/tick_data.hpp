@@ -39,6 +39,9 @@ struct TaskTargetInput {
   std::array<double, 3> force{};
   std::array<double, kMaxJoints> joint_positions{};  // posture: actuated joints in model order
   double kp = 0, kd = 0, weight = 0;
+  double weight_scale = 1.0;                     // multiplies the configured weight while active
+  std::array<double, 3> linear_acceleration{};   // feed-forward
+  std::array<double, 3> angular_acceleration{};  // feed-forward
 };
 
 struct TargetsInput {
