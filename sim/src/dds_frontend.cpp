@@ -144,6 +144,20 @@ void DdsFrontend::publish(const Eigen::VectorXd& q, const Eigen::VectorXd& v, co
   }
 }
 
+void DdsFrontend::set_contacts(const Simulator& sim) noexcept {
+  msg::RobotState& st = impl_->st;
+  const int n = std::min(sim.num_contacts(), static_cast<int>(msg::MAX_CONTACTS));
+  // The impulses are of the last sub-step (h = dt / substeps), as the scenario harness reads them.
+  const double h = sim.settings().dt / sim.settings().substeps;
+  for (int i = 0; i < n; ++i) {
+    const auto c = static_cast<std::size_t>(i);
+    const Eigen::Vector3d f = sim.contact(i).frame * (sim.impulse(i) / h);
+    for (int k = 0; k < 3; ++k) st.measured_force()[c][static_cast<std::size_t>(k)] = f[k];
+    st.measured_gap()[c] = sim.contact(i).gap;
+  }
+  st.n_measured_contacts(static_cast<std::uint32_t>(n));
+}
+
 bool DdsFrontend::command_torque(const Eigen::VectorXd& q, const Eigen::VectorXd& v, std::int64_t now_ns,
                                  Eigen::VectorXd& tau) noexcept {
   Impl& d = *impl_;

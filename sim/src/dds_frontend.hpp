@@ -15,6 +15,7 @@
 
 #include "ciid/dynamics/model.hpp"
 #include "ciid/sim/fault.hpp"
+#include "ciid/sim/simulator.hpp"
 
 namespace ciid::sim {
 
@@ -36,6 +37,9 @@ class DdsFrontend {
   // Publishes the state (q, v of the model; tau = applied joint torques). RT-safe.
   void publish(const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& tau,
                std::int64_t now_ns, std::uint64_t tick = 0) noexcept;
+  // The contacts of the simulator's last sub-step go out with the next publish() (RobotState
+  // measured_*: world force = impulse / sub-step, gap), the first MAX_CONTACTS. RT-safe.
+  void set_contacts(const Simulator& sim) noexcept;
   // Lockstep: waits (futex, bounded) until the latest command is the one for `tick`; false when
   // CLOCK_MONOTONIC passes deadline_ns or stop is set first.
   bool wait_command(std::uint64_t tick, std::int64_t deadline_ns, const std::atomic<bool>& stop) noexcept;

@@ -178,6 +178,7 @@ RealtimeReport run_lockstep(const RealtimeOptions& opt, const Scene& scene, Simu
     ++tick;
     waiting_since = now_ns();
     next_resend = waiting_since + kResendNs;
+    dds.set_contacts(sim);  // the contact forces of this step, with the state it led to
     dds.publish(sim.q(), sim.v(), sim.applied_torque(), waiting_since, tick);
   }
   if (opt.on_loop_exit) opt.on_loop_exit();
@@ -273,6 +274,7 @@ RealtimeReport run_realtime(const RealtimeOptions& opt, const std::atomic<bool>&
     if (can) can->update_faults(sim->time());  // the scene's fault schedule, on sim time
     if (dds) dds->set_stream_faults(stream_faults(scene.faults, sim->time()));
     const std::int64_t after = now_ns();
+    if (dds && slot % publish_every == 0) dds->set_contacts(*sim);
     if (dds && slot % publish_every == 0) dds->publish(sim->q(), sim->v(), sim->applied_torque(), after);
     // Late: skip the missed slots (the physics then runs slower than the wall clock, as a
     // loaded machine would make it) rather than burst steps to catch up.
