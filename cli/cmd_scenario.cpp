@@ -19,20 +19,28 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <map>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <thread>
 
 #include "ciid/common/config_error.hpp"
 #include "ciid/control/controller.hpp"
+#include "ciid/dynamics/algorithms.hpp"
 #include "ciid/scenario/scenario.hpp"
+#include "ciid/transport/endpoints.hpp"
+#include "ciid/transport/participant.hpp"
 #include "command_registry.hpp"
 #include "scenario_paths.hpp"
 
@@ -140,16 +148,209 @@ std::map<std::string, std::vector<double>> read_record_csv(const fs::path& p) {
   return cols;
 }
 
-// The daemon's trace (ciid record columns) in the harness's column names, for the metrics. No
-// simulator forces: those metrics come out "unavailable".
+// ---- the script's targets over rt/ciid/target_schedule, one sample per tick ----
+
+namespace msg = ciid::transport::msg;
+namespace tr = ciid::transport;
+
+std::uint32_t task_kind(control::TaskType t) {
+  switch (t) {
+    case control::TaskType::kFramePosition:
+      return msg::TASK_FRAME_POSITION;
+    case control::TaskType::kFrameOrientation:
+      return msg::TASK_FRAME_ORIENTATION;
+    case control::TaskType::kFramePose:
+      return msg::TASK_FRAME_POSE;
+    case control::TaskType::kBasePose:
+      return msg::TASK_BASE_POSE;
+    case control::TaskType::kCom:
+      return msg::TASK_COM;
+    case control::TaskType::kPosture:
+      return msg::TASK_POSTURE;
+    case control::TaskType::kContactForce:
+      return msg::TASK_CONTACT_FORCE;
+  }
+  return msg::TASK_NONE;
+}
+
+// Every task's whole target (the daemon then runs exactly the script's targets), for `tick`.
+void fill_targets(const control::Controller& c, const control::Controller::Targets& x, std::uint64_t tick,
+                  msg::TaskTargets& m) {
+  m.apply_at_tick(tick);
+  m.n(static_cast<std::uint32_t>(std::min<std::size_t>(x.size(), msg::MAX_TASKS)));
+  for (std::size_t i = 0; i < m.n(); ++i) {
+    const control::TaskSpec& s = c.tasks()[i];
+    const control::TaskTarget& t = x[i];
+    msg::TaskTarget& o = m.tasks()[i];
+    o = msg::TaskTarget{};
+    for (std::size_t k = 0; k < s.name.size() && k + 1 < msg::NAME_LEN; ++k)
+      o.name()[k] = static_cast<std::uint8_t>(s.name[k]);
+    o.kind(task_kind(s.type));
+    o.active(t.weight_scale > 0.0 ? 1u : 0u);
+    o.weight_scale(t.weight_scale > 0.0 ? t.weight_scale : 1.0);
+    const Eigen::Quaterniond q(t.rotation);
+    const double qv[4] = {q.x(), q.y(), q.z(), q.w()};
+    for (std::size_t k = 0; k < 4; ++k) o.orientation()[k] = qv[k];
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto e = static_cast<Eigen::Index>(k);
+      o.position()[k] = t.position[e];
+      o.linear_velocity()[k] = t.velocity[e];
+      o.angular_velocity()[k] = t.velocity[3 + e];
+      o.linear_acceleration()[k] = t.acceleration[e];
+      o.angular_acceleration()[k] = t.acceleration[3 + e];
+      o.force()[k] = t.force[e];
+    }
+    for (Eigen::Index j = 0; j < t.joints_q.size() && j < static_cast<Eigen::Index>(msg::MAX_JOINTS); ++j)
+      o.joint_positions()[static_cast<std::size_t>(j)] = t.joints_q[j];
+  }
+}
+
+// One tick of the daemon's trace as this command keeps it: what the simulator measured
+// (RobotState.measured_* as the daemon traced them) and the controller's contacts, every slot
+// (ciid record writes only as many slots as the first tick had).
+struct SimSample {
+  int contacts = 0, loaded = 0, touching = 0;
+  double fn = 0, fz = 0, ft = 0, penetration = 0;
+  std::array<std::uint8_t, msg::MAX_CONTACTS> mode{};        // CONTACT_*
+  std::array<Eigen::Vector3d, msg::MAX_CONTACTS> impulse{};  // world, N s
+};
+
+// The daemon's trace as it arrives (listener thread): the script's feedback and the simulator's
+// contacts, by tick.
+struct TraceFeed {
+  std::mutex m;
+  std::condition_variable cv;
+  std::deque<std::tuple<long, bool, double>> predicted;  // tick, controller ok, Σ normal force
+  std::map<long, SimSample> sim;
+  long last_tick = -1;
+  double dt = 1e-3;
+
+  void on_trace(const msg::Trace& t) {
+    const auto ss = static_cast<qpcc::Status>(t.solver_status());
+    const bool ok =
+        t.mode() == msg::MODE_ACTIVATE &&
+        (ss == qpcc::Status::Solved || ss == qpcc::Status::MaxIterations || ss == qpcc::Status::TimeLimit);
+    double fn = 0.0;
+    for (std::size_t c = 0; c < std::min<std::size_t>(t.n_contacts(), msg::MAX_CONTACTS); ++c)
+      fn += t.contact_impulse()[c][2] / dt;  // world z: the normal on the flat ground / table
+    SimSample s;
+    for (std::size_t c = 0; c < std::min<std::size_t>(t.n_contacts(), msg::MAX_CONTACTS); ++c) {
+      s.mode[c] = t.contact_mode()[c];
+      s.impulse[c] =
+          Eigen::Vector3d(t.contact_impulse()[c][0], t.contact_impulse()[c][1], t.contact_impulse()[c][2]);
+    }
+    Eigen::Vector3d f = Eigen::Vector3d::Zero();
+    for (std::size_t c = 0; c < msg::MAX_CONTACTS; ++c) {
+      if (!t.measured_force_valid()[c]) continue;
+      const Eigen::Vector3d fc(t.measured_force()[c][0], t.measured_force()[c][1], t.measured_force()[c][2]);
+      const double gap = t.measured_gap()[c];
+      ++s.contacts;
+      f += fc;
+      s.loaded += fc.z() >= 1.0;  // N: carries load (as the harness counts)
+      s.touching += gap <= 1e-3;  // m: resting on the surface
+      s.penetration = std::max(s.penetration, -gap);
+    }
+    s.fn = s.fz = f.z();
+    s.ft = f.head<2>().norm();
+    const std::lock_guard<std::mutex> l(m);
+    const auto tick = static_cast<long>(t.tick());
+    predicted.emplace_back(tick, ok, fn);
+    sim[tick] = s;
+    last_tick = std::max(last_tick, tick);
+    cv.notify_all();
+  }
+};
+
+// Sends the script's targets of ticks 0..steps-1, each stamped with its tick, at most `lead` ticks
+// ahead of the daemon's trace; in an `until: contact` phase one tick at a time (its end depends on
+// the previous tick's prediction). The daemon (lockstep.wait_for_targets) waits for them, so the
+// run is the script's whatever the machine's speed. Returns the phase of each tick.
+std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller& c, tr::Participant& part,
+                               TraceFeed& feed, long steps, const std::atomic<bool>& abort) {
+  constexpr long kLead = 8;  // < KEEP_LAST 10 of the schedule topic: nothing is overwritten in flight
+  tr::PublisherOptions po;
+  po.topic = tr::TopicSpec{"ciid/target_schedule", tr::QosClass::diagnostics};
+  // The initial state (the scene's), for the script's first hold; ready before the daemon's tick 0.
+  const sim::Scene scene = sim::load_scene(sc.scene_file);
+  const std::unique_ptr<sim::Simulator> sim0 = sim::make_simulator(scene);
+  control::State state = c.make_state();
+  state.q = sim0->q();
+  state.v = sim0->v();
+  scenario::TargetScript script(sc, c);
+  tr::Publisher<msg::TaskTargets> pub(part, po);
+  if (!pub.wait_for_matched(1, std::chrono::seconds(60)))
+    throw ConfigError(sc.file.string(), "", "ciidd never subscribed to rt/ciid/target_schedule");
+  const double dt = c.settings().dt;
+  std::vector<int> phases;
+  phases.reserve(static_cast<std::size_t>(steps));
+  msg::TaskTargets m{};
+  long observed = -1;  // ticks observed by the script
+  for (long k = 0; k < steps; ++k) {
+    {
+      std::unique_lock<std::mutex> l(feed.m);
+      const long need = script.needs_observations() ? k - 1 : k - kLead;
+      while (!abort.load() && (observed < need || !feed.predicted.empty())) {
+        while (!feed.predicted.empty()) {
+          const auto [tick, ok, fn] = feed.predicted.front();
+          feed.predicted.pop_front();
+          if (tick > observed) {
+            script.observe(tick, ok, fn);
+            observed = tick;
+          }
+        }
+        if (observed < need && !feed.cv.wait_for(l, std::chrono::seconds(120),
+                                                 [&] { return !feed.predicted.empty() || abort.load(); }))
+          throw ConfigError(sc.file.string(), "", "the daemon's trace stopped (see ciidd.log)");
+      }
+    }
+    if (abort.load()) break;
+    script.update(k, static_cast<double>(k) * dt, state);
+    phases.push_back(script.phase());
+    fill_targets(c, script.targets(), static_cast<std::uint64_t>(k), m);
+    m.header().seq(static_cast<std::uint64_t>(k + 1));
+    m.header().stamp_ns(tr::monotonic_ns());
+    if (!pub.write(m)) throw ConfigError(sc.file.string(), "", "DDS refused a target sample");
+    if (k == 0) {
+      // Samples written before the daemon's reader matched us are lost (volatile), and our side
+      // cannot see its match: repeat tick 0's sample (the daemon drops the copies) until its
+      // trace shows tick 0 ran; from then on the reliable stream delivers every sample in order.
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      std::unique_lock<std::mutex> l(feed.m);
+      while (feed.last_tick < 0 && !abort.load()) {
+        if (std::chrono::steady_clock::now() > give_up)
+          throw ConfigError(sc.file.string(), "", "ciidd never ran tick 0 (see ciidd.log)");
+        if (feed.cv.wait_for(l, std::chrono::milliseconds(20), [&] { return feed.last_tick >= 0; })) break;
+        l.unlock();
+        pub.write(m);
+        l.lock();
+      }
+    }
+  }
+  return phases;
+}
+
+// What the daemon's trace stream gave besides ciid record's file: the simulator's contacts by tick
+// and the script's phase of each tick.
+struct ProcessExtras {
+  std::map<long, SimSample> sim;
+  int contact_slots = 0;  // the controller's contact capacity
+  std::vector<int> phases;
+};
+
+// The daemon's trace (ciid record columns) in the harness's column names, for the metrics. The
+// harness's row k holds the simulator step that followed tick k's command; the daemon traces a
+// step's contacts with the state it led to (tick k + 1), so row k takes them from tick k + 1 and
+// the last tick (no step after it here) is left out.
 scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, const control::Controller& c,
-                        const std::vector<std::string>& motor_joints, const std::string& track_frame) {
+                        const std::vector<std::string>& motor_joints, const std::string& track_frame,
+                        const ProcessExtras& extra) {
   auto col = [&](const std::string& n) -> const std::vector<double>& {
     const auto it = r.find(n);
     if (it == r.end()) throw ConfigError("ciid record trace", n, "missing column");
     return it->second;
   };
-  const std::size_t n = col("time").size();
+  const std::size_t rows = col("time").size();
+  const std::size_t n = rows > 0 ? rows - 1 : 0;
   const double dt = c.settings().dt;
   scenario::Trace t;
   std::map<std::string, int> ix;
@@ -159,28 +360,60 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
         "primal_residual", "dual_residual", "complementarity", "solve_us", "step_us", "ctrl_contacts",
         "n_stick", "n_slide", "n_break", "ctrl_fn", "ctrl_fz", "ctrl_ft"})
     add(k);
-  int nc = 0;
-  while (r.count("contact" + std::to_string(nc) + "_mode")) ++nc;
+  const int nc = extra.contact_slots;
   for (int k = 0; k < nc; ++k) add("mode" + std::to_string(k));
+  // The daemon's trace has no contact frame index: the slot stands for it (a legged robot's
+  // candidates keep their slots while all are in contact, which is what the lift-off window sees).
+  for (int k = 0; k < nc; ++k) add("cframe" + std::to_string(k));
+  for (const char* k :
+       {"sim_contacts", "sim_loaded", "sim_touching", "sim_fn", "sim_fz", "sim_ft", "sim_penetration"})
+    add(k);
   const auto& tasks = c.tasks();
+  auto rotational = [](control::TaskType ty) {
+    return ty == control::TaskType::kBasePose || ty == control::TaskType::kFramePose ||
+           ty == control::TaskType::kFrameOrientation;
+  };
   for (const auto& s : tasks) {
     if (s.type == control::TaskType::kBasePose || s.type == control::TaskType::kFramePose ||
         s.type == control::TaskType::kFramePosition || s.type == control::TaskType::kCom)
       for (const char* a : {"x", "y", "z"}) add("tgt_" + s.name + "_" + a);
-    if (s.type == control::TaskType::kBasePose || s.type == control::TaskType::kFramePose)
-      add("ori_err_" + s.name);
+    if (rotational(s.type)) add("ori_err_" + s.name);
+    if (s.type == control::TaskType::kContactForce) add("tgt_" + s.name + "_f");
   }
-  const bool base_frame = track_frame == "base" || track_frame == c.model().frames[0].name;
-  if (base_frame)
+  const dynamics::Model& m = c.model();
+  const bool base_frame = track_frame == "base" || track_frame == m.frames[0].name;
+  // Another tracked frame: placed by forward kinematics at the traced joint positions.
+  const int fk_frame = base_frame || track_frame.empty() ? -1 : dynamics::find_frame(m, track_frame);
+  if (base_frame || fk_frame >= 0)
     for (const char* a : {"frame_x", "frame_y", "frame_z"}) add(a);
+  dynamics::Data fk_data(m);
+  Eigen::VectorXd fk_q = dynamics::neutral_configuration(m);
   for (const char* a : {"base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw", "base_vz"})
     add(a);
   add("limit_violation");
-  const dynamics::Model& m = c.model();
-  const double t0 = col("time")[0];
+  const double t0 = rows > 0 ? col("time")[0] : 0.0;
+  // Lockstep: the trace's time is tick x period, so it names the tick (ciid record has no tick column).
+  std::vector<double> ticks(rows);
+  for (std::size_t k = 0; k < rows; ++k) ticks[k] = std::round(col("time")[k] / dt);
   for (std::size_t k = 0; k < n; ++k) {
     t.set(ix["t"], col("time")[k] - t0);
-    t.set(ix["phase"], 0);
+    const auto tick = static_cast<long>(ticks[k]);
+    t.set(ix["phase"], tick >= 0 && static_cast<std::size_t>(tick) < extra.phases.size()
+                           ? extra.phases[static_cast<std::size_t>(tick)]
+                           : -1);
+    const auto here = extra.sim.find(tick);
+    const SimSample cs0 = here != extra.sim.end() ? here->second : SimSample{};
+    const auto next = extra.sim.find(static_cast<long>(ticks[k + 1]));
+    const SimSample ss0 = next != extra.sim.end() ? next->second : SimSample{};
+    const double nan = std::nan("");
+    const bool have = next != extra.sim.end();
+    t.set(ix["sim_contacts"], have ? ss0.contacts : nan);
+    t.set(ix["sim_loaded"], have ? ss0.loaded : nan);
+    t.set(ix["sim_touching"], have ? ss0.touching : nan);
+    t.set(ix["sim_fn"], have ? ss0.fn : nan);
+    t.set(ix["sim_fz"], have ? ss0.fz : nan);
+    t.set(ix["sim_ft"], have ? ss0.ft : nan);
+    t.set(ix["sim_penetration"], have ? std::max(0.0, ss0.penetration) : nan);
     const auto ss = static_cast<qpcc::Status>(static_cast<int>(col("solver_status")[k]));
     const control::StepStatus st = ss == qpcc::Status::Solved ? control::StepStatus::kOk
                                    : ss == qpcc::Status::MaxIterations || ss == qpcc::Status::TimeLimit
@@ -201,16 +434,15 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
     int used = 0, ns = 0, nsl = 0, nb = 0;
     Eigen::Vector3d f = Eigen::Vector3d::Zero();
     for (int c2 = 0; c2 < nc; ++c2) {
-      const std::string p = "contact" + std::to_string(c2);
-      const double mode = col(p + "_mode")[k];  // the IDL's CONTACT_* codes: the harness's codes
+      const auto slot = static_cast<std::size_t>(c2);
+      const int mode = cs0.mode[slot];  // the IDL's CONTACT_* codes: the harness's codes
       t.set(ix["mode" + std::to_string(c2)], mode);
+      t.set(ix["cframe" + std::to_string(c2)], mode != 0 ? c2 : -1);
       used += mode != 0;
       ns += mode == 2;
       nsl += mode == 3;
       nb += mode == 1;
-      if (mode != 0)
-        f += Eigen::Vector3d(col(p + "_impulse_x")[k], col(p + "_impulse_y")[k], col(p + "_impulse_z")[k]) /
-             dt;
+      if (mode != 0) f += cs0.impulse[slot] / dt;
     }
     t.set(ix["ctrl_contacts"], used);
     t.set(ix["n_stick"], ns);
@@ -229,12 +461,16 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
         t.set(ix["tgt_" + s.name + "_z"], col(p + "_target2")[k]);
       }
       if (ix.count("ori_err_" + s.name)) {
-        const Eigen::Quaterniond qt(col(p + "_target6")[k], col(p + "_target3")[k], col(p + "_target4")[k],
-                                    col(p + "_target5")[k]);
-        const Eigen::Quaterniond qm(col(p + "_measured6")[k], col(p + "_measured3")[k],
-                                    col(p + "_measured4")[k], col(p + "_measured5")[k]);
+        // Quaternion x, y, z, w after the position for poses, first for an orientation task.
+        const std::string o = s.type == control::TaskType::kFrameOrientation ? "0" : "3";
+        const int b = s.type == control::TaskType::kFrameOrientation ? 0 : 3;
+        auto v = [&](const std::string& w, int i) { return col(p + w + std::to_string(b + i))[k]; };
+        const Eigen::Quaterniond qt(v("_target", 3), v("_target", 0), v("_target", 1), v("_target", 2));
+        const Eigen::Quaterniond qm(v("_measured", 3), v("_measured", 0), v("_measured", 1),
+                                    v("_measured", 2));
         t.set(ix["ori_err_" + s.name], qt.normalized().angularDistance(qm.normalized()));
       }
+      if (ix.count("tgt_" + s.name + "_f")) t.set(ix["tgt_" + s.name + "_f"], col(p + "_target2")[k]);
     }
     const Eigen::Quaterniond qb(col("base_qw")[k], col("base_qx")[k], col("base_qy")[k], col("base_qz")[k]);
     const Eigen::Vector3d vw =
@@ -256,7 +492,20 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
       if (b < 0) continue;
       const int iq = m.bodies[static_cast<std::size_t>(b)].joint.idx_q;
       const double q = col("q" + std::to_string(j))[k];
+      fk_q[iq] = q;
       beyond = std::max({beyond, q - m.upper_position_limit[iq], m.lower_position_limit[iq] - q});
+    }
+    if (fk_frame >= 0) {
+      if (m.floating_base) {
+        const char* bq[] = {"base_px", "base_py", "base_pz", "base_qx", "base_qy", "base_qz", "base_qw"};
+        for (int a = 0; a < 7; ++a) fk_q[a] = col(bq[a])[k];
+      }
+      dynamics::forward_kinematics(m, fk_data, fk_q);
+      dynamics::update_frame_placements(m, fk_data);
+      const Eigen::Vector3d& fp = fk_data.oMf[static_cast<std::size_t>(fk_frame)].p;
+      t.set(ix["frame_x"], fp.x());
+      t.set(ix["frame_y"], fp.y());
+      t.set(ix["frame_z"], fp.z());
     }
     t.set(ix["limit_violation"], beyond);
     t.commit();
@@ -265,14 +514,9 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
 }
 
 // Runs the scenario between the ciidd and ciid-sim processes (lockstep over DDS, a domain of their
-// own) and records the daemon's trace with `ciid record`. Only for constant targets: targets sent
-// over DDS would reach the lockstep daemon at wall-clock moments, not at a tick.
+// own), records the daemon's trace with `ciid record` and streams the script's targets, each
+// stamped with its tick, to the daemon, which waits for them (lockstep.wait_for_targets).
 nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, bool quiet) {
-  for (const scenario::Phase& p : sc.phases)
-    if (!p.changes.empty())
-      throw ConfigError(sc.file.string(), "script",
-                        "the ciidd + ciid-sim lockstep needs constant targets (phase '" + p.name +
-                            "' changes them); run without --processes");
   if (sc.daemon_template.empty())
     throw ConfigError(sc.file.string(), "daemon.file", "needed for --processes (a ciidd lockstep config)");
   YAML::Node d = YAML::LoadFile(sc.daemon_template.string());
@@ -283,7 +527,9 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   d["robot"]["model"] = absol(d["robot"]["model"].as<std::string>());
   d["controller"]["file"] = fs::absolute(sc.controller_file).string();
   d["lockstep"]["enabled"] = true;
-  d["lockstep"]["trace_readers"] = 1;
+  d["lockstep"]["trace_readers"] = 2;  // ciid record and this command (the script's feedback)
+  d["lockstep"]["wait_for_targets"] = true;
+  d["targets"]["queue"] = 64;
   d["lockstep"]["activate_at_tick"] = 0;
   // 220..231: clear of the integration tests' 100..219 (DDS domain ids end at 232).
   const int domain = 220 + static_cast<int>(getpid() % 12);
@@ -314,8 +560,38 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   if (!quiet)
     std::cerr << "ciid scenario: ciid-sim, ciidd and ciid record running on DDS domain " << domain << "\n";
   const auto t0 = std::chrono::steady_clock::now();
+  control::Controller c = control::Controller::from_yaml(sc.controller_file.string());
+  // The script: this process is a lockstep participant too (the daemon waits for its targets).
+  TraceFeed feed;
+  feed.dt = c.settings().dt;
+  ProcessExtras extra;
+  extra.contact_slots =
+      static_cast<int>(std::min<std::size_t>(c.make_command().modes.size(), msg::MAX_CONTACTS));
+  std::string stream_error;
+  std::atomic<bool> abort{false};
+  tr::ParticipantOptions po;
+  po.domain = static_cast<std::uint32_t>(domain);
+  po.name = "ciid-scenario";
+  auto part = std::make_unique<tr::Participant>(po);
+  tr::SubscriberOptions<msg::Trace> so;
+  so.limits.joints = static_cast<std::uint32_t>(joints.size());
+  so.on_sample = [&feed](const msg::Trace& t) { feed.on_trace(t); };
+  auto trace_sub = std::make_unique<tr::Subscriber<msg::Trace>>(*part, so);
+  const long steps = std::lround(sc.duration / c.settings().dt) + 1;  // + 1: the step after the last row
+  std::thread streamer([&] {
+    try {
+      extra.phases = stream_script(sc, c, *part, feed, steps, abort);
+    } catch (const std::exception& e) {
+      stream_error = e.what();
+    }
+  });
   const int rc_rec = wait_child(record, std::chrono::seconds(60 + static_cast<long>(sc.duration * 100)));
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  abort.store(true);
+  feed.cv.notify_all();
+  streamer.join();
+  trace_sub.reset();  // before the participant; no more samples into feed
+  part.reset();
   kill(daemon, SIGTERM);
   const int rc_d = wait_child(daemon, std::chrono::seconds(60));
   kill(sim, SIGTERM);
@@ -323,16 +599,21 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   if (rc_rec != 0)
     throw ConfigError(rec.string(), "",
                       "ciid record failed (exit " + std::to_string(rc_rec) + "), see record.log");
-  const control::Controller c = control::Controller::from_yaml(sc.controller_file.string());
-  const scenario::Trace tr = convert(read_record_csv(rec), c, joints, sc.track_frame);
+  if (!stream_error.empty()) throw ConfigError(sc.file.string(), "script", "target stream: " + stream_error);
+  {
+    const std::lock_guard<std::mutex> l(feed.m);
+    extra.sim = feed.sim;
+  }
+  const scenario::Trace tr = convert(read_record_csv(rec), c, joints, sc.track_frame, extra);
   tr.write_csv(out / "trace.csv");
   nlohmann::json s = scenario::summarize(sc, tr, "process lockstep (ciidd + ciid-sim)", true);
   s["wall_time_s"] = wall;
   s["processes"] = {
       {"dds_domain", domain}, {"ciidd_exit", rc_d}, {"ciid_sim_exit", rc_s}, {"record_exit", rc_rec}};
   s["note"] =
-      "ciidd and ciid-sim as processes in lockstep over DDS; the trace is the daemon's (ciid record): "
-      "metrics that need the simulator's contact forces are unavailable";
+      "ciidd and ciid-sim as processes in lockstep over DDS; the script's targets sent on "
+      "rt/ciid/target_schedule, each for its tick; the trace is the daemon's (ciid record), the "
+      "simulator's contacts as ciid-sim published them with its state (RobotState.measured_*)";
   return s;
 }
 

@@ -44,6 +44,9 @@ initial:               # pad 2 cm above the table, pointing down (IK from the re
   ik: {frame: sanding_pad, position: [0.45, -0.05, "${table_height + 0.02}"], rpy: ["${pi}", 0.0, 0.0]}
 
 track_frame: sanding_pad
+# For --processes: the ciidd lockstep config (its controller file is replaced by this scenario's).
+daemon:
+  file: daemon/panda_lockstep.yaml
 
 # Target script: phases in order; each task change ramps from the phase-start value over `ramp`
 # seconds (default the phase duration). A velocity target moves the position target along.

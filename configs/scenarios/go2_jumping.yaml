@@ -51,6 +51,9 @@ initial:               # standing posture, feet resting on the ground
   on_ground: true
 
 track_frame: base
+# For --processes: the ciidd lockstep config (its controller file is replaced by this scenario's).
+daemon:
+  file: ../daemon/go2_qpcc_lockstep.yaml
 
 script:
   - name: stand

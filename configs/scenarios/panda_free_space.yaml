@@ -28,6 +28,9 @@ initial:
   ik: {frame: sanding_pad, position: [0.45, 0.0, 0.45], rpy: ["${pi}", 0.0, 0.0]}
 
 track_frame: sanding_pad
+# For --processes: the ciidd lockstep config (its controller file is replaced by this scenario's).
+daemon:
+  file: daemon/panda_lockstep.yaml
 
 script:
   - name: hold

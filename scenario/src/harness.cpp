@@ -80,8 +80,7 @@ Harness::Harness(const Scenario& sc) : sc_(sc) {
     throw ConfigError(sc.file.string(), "scene.robot", "the scene's robot differs from the controller's");
   if (std::abs(ctrl_->settings().dt - sim_->settings().dt) > 1e-12)
     throw ConfigError(sc.file.string(), "scene.sim.dt", "lockstep needs the controller's dt");
-  targets_ = ctrl_->make_targets();
-  phase_start_ = targets_;
+  script_ = std::make_unique<TargetScript>(sc, *ctrl_);
   state_ = ctrl_->make_state();
   cmd_ = ctrl_->make_command();
   setup_trace();
@@ -170,8 +169,9 @@ void Harness::setup_trace() {
   for (const std::string& j : m.joint_names) c.tau.push_back(T.add_column("tau_" + j));
 }
 
-void Harness::start_phase(int p, double t) {
+void TargetScript::start_phase(int p, long tick, double t) {
   phase_ = p;
+  phase_tick_ = tick;
   phase_t0_ = t;
   contact_streak_ = 0;
   // Position ramps of the previous phase end here: no stale feed-forward.
@@ -192,12 +192,27 @@ void Harness::start_phase(int p, double t) {
   phase_start_ = targets_;
 }
 
-void Harness::update_targets(double t) {
-  const double dt = ctrl_->settings().dt;
+TargetScript::TargetScript(const Scenario& sc, control::Controller& controller)
+    : sc_(sc), ctrl_(controller), targets_(controller.make_targets()), phase_start_(targets_) {}
+
+bool TargetScript::needs_observations() const noexcept {
+  return phase_ >= 0 && phase_ + 1 < static_cast<int>(sc_.phases.size()) &&
+         sc_.phases[static_cast<std::size_t>(phase_)].until_contact;
+}
+
+void TargetScript::observe(long tick, bool ok, double normal_force) noexcept {
+  if (phase_ < 0 || tick < phase_tick_) return;
+  const double threshold =
+      sc_.phases.empty() ? 1.0 : sc_.phases[static_cast<std::size_t>(phase_)].contact_threshold;
+  contact_streak_ = ok && normal_force >= threshold ? contact_streak_ + 1 : 0;
+}
+
+void TargetScript::update(long tick, double t, const control::State& state) {
+  const double dt = ctrl_.settings().dt;
   if (phase_ < 0) {
-    ctrl_->hold(state_, targets_);
+    ctrl_.hold(state, targets_);
     // The config's own force targets and weights stand until the script changes them.
-    const control::Controller::Targets cfg = ctrl_->make_targets();
+    const control::Controller::Targets cfg = ctrl_.make_targets();
     for (std::size_t i = 0; i < targets_.size(); ++i) {
       targets_[i].force = cfg[i].force;
       targets_[i].weight_scale = cfg[i].weight_scale;
@@ -207,7 +222,7 @@ void Harness::update_targets(double t) {
       phase_start_ = targets_;
       return;
     }
-    start_phase(0, t);
+    start_phase(0, tick, t);
   }
   if (sc_.phases.empty()) return;
   // Phase transitions (the last phase lasts until the end of the run).
@@ -221,7 +236,7 @@ void Harness::update_targets(double t) {
     else
       done = el >= p.duration - 1e-9;
     if (!done || phase_ + 1 >= static_cast<int>(sc_.phases.size())) break;
-    start_phase(phase_ + 1, t);
+    start_phase(phase_ + 1, tick, t);
   }
   const Phase& p = sc_.phases[static_cast<std::size_t>(phase_)];
   const double el = t - phase_t0_;
@@ -265,18 +280,14 @@ void Harness::tick() {
   const double t = sim_->time();
   state_.q = sim_->q();
   state_.v = sim_->v();
-  update_targets(t);
-  ctrl_->step(state_, targets_, cmd_);
+  script_->update(tick_, t, state_);
+  ctrl_->step(state_, script_->targets(), cmd_);
   const double dt = ctrl_->settings().dt;
   // Predicted normal force sum: what the script's contact event listens to.
   ctrl_fn_ = 0.0;
   for (int i = 0; i < cmd_.num_contacts; ++i) ctrl_fn_ += cmd_.lambda_c[3 * i + 2] / dt;
-  contact_streak_ =
-      cmd_.ok() && ctrl_fn_ >= (phase_ >= 0 && !sc_.phases.empty()
-                                    ? sc_.phases[static_cast<std::size_t>(phase_)].contact_threshold
-                                    : 1.0)
-          ? contact_streak_ + 1
-          : 0;
+  script_->observe(tick_, cmd_.ok(), ctrl_fn_);
+  ++tick_;
   if (cmd_.ok())
     sim_->set_torque(cmd_.tau);
   else
@@ -291,7 +302,7 @@ void Harness::record(double t) {
   const control::Diagnostics& d = cmd_.diagnostics;
   const double dt = ctrl_->settings().dt;
   T.set(c.t, t);
-  T.set(c.phase, phase_);
+  T.set(c.phase, script_->phase());
   T.set(c.status, static_cast<double>(d.status));
   T.set(c.solver_status, static_cast<double>(d.solver_status));
   T.set(c.iterations, d.iterations);
@@ -355,7 +366,7 @@ void Harness::record(double t) {
   const dynamics::Data& dd = ctrl_->data();  // kinematics at the state of this tick
   for (std::size_t i = 0; i < c.task.size(); ++i) {
     const Cols::TaskCols& tc = c.task[i];
-    const control::TaskTarget& x = targets_[i];
+    const control::TaskTarget& x = script_->targets()[i];
     const control::TaskSpec& s = ctrl_->tasks()[i];
     if (tc.x >= 0) {
       T.set(tc.x, x.position.x());

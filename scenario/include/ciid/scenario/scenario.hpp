@@ -122,6 +122,41 @@ class Trace {
   std::vector<double> row_;
 };
 
+// ---- the script's targets, tick by tick ------------------------------------------------------
+
+// Turns the phases into task targets, one update per tick. The same code drives the in-process
+// harness and the targets `ciid scenario --processes` sends to ciidd, so both run one script.
+// The only feedback is the `until: contact` event: observe() each tick's predicted normal force.
+class TargetScript {
+ public:
+  TargetScript(const Scenario& scenario, control::Controller& controller);
+
+  // Tick `tick` at time t (s): the first call holds the controller at `state` (the initial state)
+  // with the config's force targets and weights, then phase transitions and ramps.
+  void update(long tick, double t, const control::State& state);
+  // What the controller predicted at `tick` (Σ normal force, N; ok: the step succeeded). In tick
+  // order; ticks before the current phase started are ignored (they cannot end it).
+  void observe(long tick, bool ok, double normal_force) noexcept;
+  // Whether the next update() depends on observe() of every tick before it: the current phase
+  // ends on a contact event.
+  [[nodiscard]] bool needs_observations() const noexcept;
+
+  [[nodiscard]] const control::Controller::Targets& targets() const noexcept { return targets_; }
+  [[nodiscard]] int phase() const noexcept { return phase_; }
+
+ private:
+  void start_phase(int p, long tick, double t);
+
+  const Scenario& sc_;
+  control::Controller& ctrl_;
+  control::Controller::Targets targets_, phase_start_;
+  int phase_ = -1;
+  long phase_tick_ = 0;  // tick the current phase started at
+  double phase_t0_ = 0.0;
+  std::vector<bool> vel_mode_;  // per task: the position target integrates the velocity target
+  int contact_streak_ = 0;
+};
+
 // ---- the in-process lockstep harness --------------------------------------------------------
 
 class Harness {
@@ -140,27 +175,22 @@ class Harness {
   [[nodiscard]] control::Controller& controller() noexcept { return *ctrl_; }
   [[nodiscard]] sim::Simulator& simulator() noexcept { return *sim_; }
   [[nodiscard]] const control::Command& last_command() const noexcept { return cmd_; }
-  [[nodiscard]] int phase() const noexcept { return phase_; }
+  [[nodiscard]] int phase() const noexcept { return script_->phase(); }
   [[nodiscard]] double wall_time_s() const noexcept { return wall_s_; }
 
  private:
   void setup_trace();
-  void update_targets(double t);
-  void start_phase(int p, double t);
   void record(double t);
 
   const Scenario& sc_;
   std::unique_ptr<control::Controller> ctrl_;
   sim::Scene scene_;
   std::unique_ptr<sim::Simulator> sim_;
-  control::Controller::Targets targets_, phase_start_;
+  std::unique_ptr<TargetScript> script_;
   control::State state_;
   control::Command cmd_;
   Trace trace_;
-  int phase_ = -1;
-  double phase_t0_ = 0.0;
-  std::vector<bool> vel_mode_;  // per task: the position target integrates the velocity target
-  int contact_streak_ = 0;
+  long tick_ = 0;
   double ctrl_fn_ = 0.0;  // last tick's predicted normal force sum [N]
   double wall_s_ = 0.0;
   int na_ = 0;
