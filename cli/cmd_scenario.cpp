@@ -629,6 +629,10 @@ void run(const Options& o) {
     nlohmann::json summary = run_processes(sc, out, o.quiet);
     summary["outputs"] = {{"trace", (out / "trace.csv").string()},
                           {"daemon_trace", (out / "daemon_trace.csv").string()}};
+    if (!o.no_plot) {
+      const int rc = run_plot_script(out / "trace.csv", out, sc.plot, sc.name + " (ciidd + ciid-sim)");
+      summary["outputs"]["plots"] = rc == 0 ? out.string() : "plot failed";
+    }
     std::ofstream(out / "summary.json") << summary.dump(2) << "\n";
     if (!o.quiet) {
       print_summary(summary);
