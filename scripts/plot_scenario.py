@@ -84,6 +84,24 @@ def modes(ax, cols):
               fontsize="small", ncol=4)
 
 
+def where_on(cols, column, weight_column, minimum):
+    """The column where the task's weight scale is >= minimum (NaN elsewhere: not drawn)."""
+    w = cols.get(weight_column, [1.0] * len(cols[column]))
+    return [v if wi >= minimum else float("nan") for v, wi in zip(cols[column], w)]
+
+
+def finish(fig, axes, cols, title, row):
+    """Feasibility and wall time in axes[row], axes[row + 1]; phase lines, labels, layout."""
+    feasibility(axes[row], cols)
+    wall_time(axes[row + 1], cols)
+    for a in axes:
+        phase_lines(a, cols)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
 def sanding(cols, title):
     t = cols["t"]
     fig, axes = plt.subplots(4, 1, sharex=True, figsize=(10, 10),
@@ -91,23 +109,15 @@ def sanding(cols, title):
     ax = axes[0]
     target = first(cols, "tgt_", "_f")
     if target:
-        w = cols.get(target[:-2] + "_w", [1.0] * len(t))
-        ax.plot(t, [f if wi > 0 else float("nan") for f, wi in zip(cols[target], w)], "k--",
-                label="target (force task on)", linewidth=1.2)
+        ax.plot(t, where_on(cols, target, target[:-2] + "_w", 1e-9), "k--", label="target (force task on)",
+                linewidth=1.2)
     ax.plot(t, cols["ctrl_fz"], label="controller output (predicted)", linewidth=1.0)
     ax.plot(t, cols["sim_fz"], label="simulator", linewidth=0.8, alpha=0.8)
     ax.set_ylabel("z contact force [N]")
     ax.legend(loc="lower right", fontsize="small")
     ax.grid(True, alpha=0.4)
     modes(axes[1], cols)
-    feasibility(axes[2], cols)
-    wall_time(axes[3], cols)
-    for a in axes:
-        phase_lines(a, cols)
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig, axes, cols, title, 2)
 
 
 def flight_spans(ax, cols):
@@ -129,22 +139,14 @@ def jumping(cols, title):
     flight_spans(ax, cols)
     if "tgt_base_z" in cols:
         # Drawn where the height task is on (a jump script releases it in flight).
-        w = cols.get("tgt_base_w", [1.0] * len(t))
-        ax.plot(t, [z if wi >= 0.01 else float("nan") for z, wi in zip(cols["tgt_base_z"], w)], "k--",
-                label="base-height target (task on)", linewidth=1.2)
+        ax.plot(t, where_on(cols, "tgt_base_z", "tgt_base_w", 0.01), "k--", label="base-height target (task on)",
+                linewidth=1.2)
     ax.plot(t, cols["base_z"], label="simulator response", linewidth=1.2)
     ax.plot([], [], color="#9ecae1", linewidth=6, alpha=0.6, label="no foot force (flight)")
     ax.set_ylabel("base height [m]")
     ax.legend(loc="upper right", fontsize="small")
     ax.grid(True, alpha=0.4)
-    feasibility(axes[1], cols)
-    wall_time(axes[2], cols)
-    for a in axes:
-        phase_lines(a, cols)
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return finish(fig, axes, cols, title, 1)
 
 
 def generic(cols, title):
