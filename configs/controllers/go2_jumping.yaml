@@ -10,8 +10,13 @@ contact:
   margin: 0.01        # feet within 1 cm of the ground are contact candidates
   max_contacts: 4     # one sphere per foot
 regularization:
-  torques: 1.0e-8        # weight on torque impulses (toward zero)
-  contacts: 1.0e-6      # weight on contact impulses (spreads the load)
+  torques: 1.0e-8       # weight on torque impulses (toward zero)
+  # Weight on contact impulses toward the load shared by all feet (the minimum-norm impulses that
+  # hold the robot still this tick): with the polish (exact optimum) a lightly loaded foot otherwise
+  # slides or lifts to help the low-weight posture task, since neither costs anything
+  # (docs/controller.md, "Cost"). At rest the reference is the equilibrium itself: no bias.
+  contacts: 1.0e-3
+  contacts_toward: equilibrium
 joint_limits:
   enabled: true
   weight: 1.0e4

@@ -277,7 +277,8 @@ Controller Controller::from_yaml(const std::string& file) {
                             "' has no URDF effort limit; give one here");
 
   if (const YAML::Node r = root["regularization"]) {
-    check_keys(r, file, "regularization", {"torques", "torques_toward", "contacts"});
+    check_keys(r, file, "regularization",
+               {"torques", "torques_toward", "contacts", "contacts_toward", "contact_velocity"});
     cs.torque_regularization = read_double(r, file, "regularization", "torques", cs.torque_regularization);
     if (cs.torque_regularization < 0.0) throw ConfigError(file, "regularization.torques", "must be >= 0");
     if (r["torques_toward"]) {
@@ -288,6 +289,17 @@ Controller Controller::from_yaml(const std::string& file) {
     }
     cs.contact_regularization = read_double(r, file, "regularization", "contacts", cs.contact_regularization);
     if (cs.contact_regularization < 0.0) throw ConfigError(file, "regularization.contacts", "must be >= 0");
+    if (r["contacts_toward"]) {
+      const std::string t = read_string(r["contacts_toward"], file, "regularization.contacts_toward");
+      if (t != "zero" && t != "equilibrium")
+        throw ConfigError(file, "regularization.contacts_toward", "must be 'zero' or 'equilibrium'");
+      cs.regularize_to_equilibrium = t == "equilibrium";
+      if (cs.regularize_to_equilibrium && !model->floating_base)
+        throw ConfigError(file, "regularization.contacts_toward", "'equilibrium' needs a floating base");
+    }
+    if (r["contact_velocity"])  // (t1, t2, n) or one weight for all three
+      cs.contact_velocity_weight = read_axes(r["contact_velocity"], file, "regularization.contact_velocity",
+                                             3, 0.0, "contact velocity weight");
   }
   if (const YAML::Node jl = root["joint_limits"]) {
     check_keys(jl, file, "joint_limits", {"enabled", "weight"});
@@ -298,7 +310,9 @@ Controller Controller::from_yaml(const std::string& file) {
   if (const YAML::Node s = root["solver"]) {
     check_keys(s, file, "solver",
                {"eps_abs", "eps_rel", "max_iter", "max_outer_iter", "max_inner_iter", "time_limit_us",
-                "warm_start", "penalty_init", "penalty_increase", "mode_penalty_ratio"});
+                "warm_start", "penalty_init", "penalty_increase", "mode_penalty_ratio", "polish",
+                "polish_stable_iter", "polish_max_solves", "explore_cold", "explore_warm",
+                "explore_directions", "explore_pairs_max_contacts", "explore_max_solves"});
     if (s["max_inner_iter"])
       cs.solver.max_inner_iter = read_int(s["max_inner_iter"], file, "solver.max_inner_iter");
     cs.solver.penalty_init = read_double(s, file, "solver", "penalty_init", cs.solver.penalty_init);
@@ -317,6 +331,21 @@ Controller Controller::from_yaml(const std::string& file) {
       cs.solver.max_outer_iter = read_int(s["max_outer_iter"], file, "solver.max_outer_iter");
     cs.solver.time_limit_us = read_double(s, file, "solver", "time_limit_us", 0.0);
     if (s["warm_start"]) cs.solver.warm_start = read_bool(s["warm_start"], file, "solver.warm_start");
+    const auto read_count = [&](const char* k, int& dst, int lo) {
+      if (!s[k]) return;
+      dst = read_int(s[k], file, std::string("solver.") + k);
+      if (dst < lo) throw ConfigError(file, std::string("solver.") + k, "must be >= " + std::to_string(lo));
+    };
+    if (s["polish"]) cs.solver.polish = read_bool(s["polish"], file, "solver.polish");
+    read_count("polish_stable_iter", cs.solver.polish_stable_iter, 1);
+    read_count("polish_max_solves", cs.solver.polish_max_solves, 1);
+    if (s["explore_cold"]) cs.solver.explore_cold = read_bool(s["explore_cold"], file, "solver.explore_cold");
+    if (s["explore_warm"]) cs.solver.explore_warm = read_bool(s["explore_warm"], file, "solver.explore_warm");
+    read_count("explore_directions", cs.solver.explore_directions, 1);
+    read_count("explore_pairs_max_contacts", cs.solver.explore_pairs_max_contacts, 0);
+    read_count("explore_max_solves", cs.solver.explore_max_solves, 1);
+    if ((cs.solver.explore_cold || cs.solver.explore_warm) && !cs.solver.polish)
+      throw ConfigError(file, "solver.explore_cold", "the neighbourhood search needs solver.polish: true");
     if (!(cs.solver.eps_abs >= 0.0) || !(cs.solver.eps_rel >= 0.0) || cs.solver.max_iter < 1 ||
         cs.solver.max_outer_iter < 1 || cs.solver.time_limit_us < 0.0)
       throw ConfigError(file, "solver", "tolerances and time limit must be >= 0, iteration limits >= 1");

@@ -94,8 +94,9 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
     task_row_.push_back(m_task_);
     m_task_ += t.dim;
   }
+  m_cv_ = settings_.contact_velocity_weight.maxCoeff() > 0.0 ? 3 * nc_ : 0;
   m_limit_ = settings_.joint_limits ? na_ : 0;
-  m_ = m_task_ + m_limit_;
+  m_ = m_task_ + m_cv_ + m_limit_;
   const int n3 = 3 * nc_;
   Jt_ = Eigen::MatrixXd::Zero(m_, nv_);
   rt_ = Eigen::VectorXd::Zero(m_);
@@ -111,6 +112,8 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
   solver_.problem.lambda_a_max = torque_limit_ * settings_.dt;
   solver_.problem.Wa.setConstant(settings_.torque_regularization);
   solver_.problem.Wc.setConstant(settings_.contact_regularization);
+  if (settings_.regularize_to_equilibrium && !M.floating_base)
+    throw ConfigError(source, "regularization.contacts_toward", "'equilibrium' needs a floating base");
   prev_ids_.assign(static_cast<std::size_t>(nc_), contact::ContactId{});
   ws_xhat_ = Eigen::VectorXd::Zero(na_ + n3);
   ws_y_ = Eigen::VectorXd::Zero(na_ + n3);
@@ -305,6 +308,35 @@ void Controller::build_tasks(const State& s, const Targets& targets) noexcept {
   }
 }
 
+void Controller::build_contact_rows() noexcept {
+  // Contact-point velocity rows (target 0) and the equilibrium reference of lambda_c; both follow
+  // the contact slots of this tick.
+  const int nact = contacts_.size();
+  if (m_cv_ > 0) {
+    auto J = Jt_.middleRows(m_task_, m_cv_);
+    J.setZero();
+    rt_.segment(m_task_, m_cv_).setZero();
+    Sc_.middleRows(m_task_, m_cv_).setZero();
+    for (int r = 0; r < 3 * nact; ++r)
+      J.row(r) = std::sqrt(settings_.contact_velocity_weight[r % 3]) * contacts_.jacobian().row(r);
+  }
+  if (settings_.regularize_to_equilibrium) {
+    // Minimum-norm solution of the six floating-base rows J_c,6ᵀ λ = g_6 dt (data.g is computed in
+    // the kinematics stage): λ = J_c,6 (J_c,6ᵀ J_c,6 + εI)⁻¹ g_6 dt; ε keeps one or two contacts
+    // (rank < 6) solvable, as a least-squares fit.
+    Eigen::VectorXd& ref = solver_.problem.lambda_c_ref;
+    ref.setZero();
+    if (nact > 0) {
+      const auto J6 = contacts_.jacobian().topRows(3 * nact).leftCols<6>();
+      Eigen::Matrix<double, 6, 6> G;
+      G.noalias() = J6.transpose() * J6;
+      G.diagonal().array() += 1e-9 * (1.0 + G.diagonal().maxCoeff());
+      const Eigen::Matrix<double, 6, 1> y = G.ldlt().solve(data_->g.head<6>() * settings_.dt);
+      ref.head(3 * nact).noalias() = J6 * y;
+    }
+  }
+}
+
 void Controller::remap_warm_start() noexcept {
   // The solver's warm start is stored by slot; contacts are matched to last tick's by id so a
   // foot that keeps touching keeps its impulse even when another contact appears before it.
@@ -358,7 +390,7 @@ bool Controller::limit_rows(const State& s) noexcept {
     if (vj <= limit_hi_[j] + tol && vj >= limit_lo_[j] - tol) continue;
     any = true;
     ++limited;
-    const int row = m_task_ + j;
+    const int row = m_task_ + m_cv_ + j;
     // Z column for this row: L^-1 (w e_j).
     auto z = Z_.col(row);
     z.setZero();
@@ -409,8 +441,9 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
   dynamics::crba(M, d, q_);
   dynamics::nonlinear_effects(M, d, q_, s.v);
   b_ = d.nle;
-  if (settings_.regularize_to_gravity) {
+  if (settings_.regularize_to_gravity || settings_.regularize_to_equilibrium)
     dynamics::generalized_gravity(M, d, q_);
+  if (settings_.regularize_to_gravity) {
     solver_.problem.lambda_a_ref = d.g.tail(na_) * dt;
   }
   dynamics::com_jacobian(M, d, q_);
@@ -436,6 +469,7 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
   llt_.compute(d.M);
   if (llt_.info() != Eigen::Success) return fail(StepStatus::kNumericalFailure);
   build_tasks(s, targets);
+  build_contact_rows();
   if (m_limit_ > 0) {
     Jt_.bottomRows(m_limit_).setZero();
     rt_.tail(m_limit_).setZero();
@@ -506,6 +540,7 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
   diag.t_solve_us = us_since(t0);
   const qpcc::Results& res = solver_.results;
   diag.solver_status = st;
+  diag.polished = res.polished;
   diag.primal_residual = res.primal_residual;
   diag.dual_residual = res.dual_residual;
   diag.complementarity = res.complementarity;

@@ -13,6 +13,7 @@
 //               A = Z_t^T Z_a, B = Z_t^T Z_c, C = Z_c^T Z_a, D = Z_c^T Z_c (no explicit inverse),
 //               v_fr = v - dt M^-1 b, b_task = J_task v_fr - r, g = J_c v_fr + (0, 0, c_N/dt)
 //   solve       the QPCC (warm-started from the previous tick, contacts matched by id)
+// Contact velocity (optional): rows W_cv^1/2 J_c,i v+ per contact slot (zero rows for empty slots).
 // Joint limits: enforced as high-weight velocity rows in a second solve. The first solve's v+ is
 // checked against [v_lo, v_hi] = [max(-vmax, (q_min - q)/dt), min(vmax, (q_max - q)/dt)]; joints
 // outside get a row W_lim^1/2 (v+_j - clamp(v+_j)) and the QPCC is solved again (warm).
@@ -45,10 +46,25 @@ struct ControllerSettings {
   double dt = 1e-3;                     // control period [s]
   double torque_regularization = 1e-8;  // Wa on lambda_a
   bool regularize_to_gravity = false;   // lambda_a_ref = g_joints(q) dt instead of 0
-  double contact_regularization = 0.0;  // Wc on lambda_c (toward zero)
+  double contact_regularization = 0.0;  // Wc on lambda_c
+  // lambda_c_ref: zero, or (floating base only) the minimum-norm contact impulses that hold the
+  // robot still against gravity this tick, J_c,baseᵀ λ = g_base(q) dt over the contacts present: the
+  // load shared by all feet, so unloading or sliding one foot costs, and at rest the reference is
+  // exactly the equilibrium (no bias on the tasks).
+  bool regularize_to_equilibrium = false;
+  // Rows W^1/2 (J_c v+) on the contact points' velocity (t1, t2, n weights): a foot in contact that
+  // slides, or a foot within the margin that moves, costs. 0 = no rows.
+  Eigen::Vector3d contact_velocity_weight = Eigen::Vector3d::Zero();
   bool joint_limits = true;
   double joint_limit_weight = 1e4;
-  qpcc::Settings solver;
+  // QPCC settings. One difference from qpcc's defaults: the polish is on (exact optimum of the
+  // identified mode piece; a warm Go2 tick then needs no ALM iteration). The controller configs are
+  // tuned for it (docs/controller.md, "Cost"); the YAML may turn it off.
+  qpcc::Settings solver = [] {
+    qpcc::Settings s;
+    s.polish = true;
+    return s;
+  }();
 };
 
 struct State {
@@ -64,6 +80,7 @@ struct Diagnostics {
   int outer_iterations = 0;
   int solves = 0;          // 1, or 2 when joint-limit rows were added
   int limited_joints = 0;  // joints that got a limit row
+  bool polished = false;   // the last solve ended on the polish (exact optimum of its mode piece)
   double primal_residual = 0, dual_residual = 0, complementarity = 0;
   int contacts = 0, contacts_dropped = 0;
   double t_kinematics_us = 0, t_collision_us = 0, t_assembly_us = 0, t_solve_us = 0, t_total_us = 0;
@@ -131,6 +148,7 @@ class Controller {
 
  private:
   void build_tasks(const State& s, const Targets& t) noexcept;
+  void build_contact_rows() noexcept;
   void remap_warm_start() noexcept;
   bool limit_rows(const State& s) noexcept;
 
@@ -141,7 +159,7 @@ class Controller {
   std::vector<TaskSpec> tasks_;
   ControllerSettings settings_;
   Eigen::VectorXd torque_limit_;  // na
-  int nv_ = 0, na_ = 0, nc_ = 0, m_ = 0, m_limit_ = 0, m_task_ = 0;
+  int nv_ = 0, na_ = 0, nc_ = 0, m_ = 0, m_limit_ = 0, m_task_ = 0, m_cv_ = 0;
   std::vector<int> task_row_;  // first row of each task
 
   // Workspace (sized in the constructor).
