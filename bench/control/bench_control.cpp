@@ -1,11 +1,13 @@
 // One full controller step (state in, torques out) for Go2 standing on 4 feet and the Panda
 // sanding with its 5-sphere pad, with the per-stage breakdown the controller records.
 // Goal (issue 4): Go2 p99 <= 150 us, median <= 50 us on one core.
-// Counters: median / p99 / max of the total and of each stage, in microseconds.
+// Counters: median / p99 / max of the total and of each stage, in microseconds; the solver's
+// settings are the configs' (polish on, the controller default).
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -75,7 +77,11 @@ struct Stats {
   }
 };
 
-void run(benchmark::State& st, const std::string& file, bool go2) {
+// moving = false: the same state every tick, warm-started from the previous one (a robot holding
+// still). moving = true: closed over the controller's own prediction (q, v integrated with v+), with
+// a changing target: the Go2's base height follows 1 cm at 1 Hz, the Panda's pad slides at 5 cm/s
+// along x; every tick is a new problem, warm-started.
+void run(benchmark::State& st, const std::string& file, bool go2, bool moving) {
   Controller c = Controller::from_yaml(cfg(file));
   Controller::Targets t = c.make_targets();
   State s;
@@ -84,13 +90,32 @@ void run(benchmark::State& st, const std::string& file, bool go2) {
   else
     panda_state(c, t, s);
   Command cmd = c.make_command();
-  // The same state every tick, warm-started from the previous one (a robot holding still).
   for (int i = 0; i < 10; ++i) c.step(s, t, cmd);
   Stats total, kin, col, asmb, solve, iters;
-  int solved = 0, n = 0;
+  int solved = 0, polished = 0, n = 0;
+  const double dt = c.settings().dt;
+  const int task = go2 ? c.task_index("base") : c.task_index("pad_xy");
+  TaskTarget& x = t[static_cast<std::size_t>(task)];
+  const Eigen::Vector3d p0 = x.position;
+  Eigen::VectorXd qn = s.q;
   for (auto _ : st) {
+    if (moving) {
+      const double time = n * dt;
+      if (go2) {
+        x.position.z() = p0.z() + 0.01 * std::sin(2.0 * M_PI * time);
+        x.velocity[2] = 0.01 * 2.0 * M_PI * std::cos(2.0 * M_PI * time);
+      } else {
+        x.position.x() = p0.x() + 0.05 * time;
+      }
+    }
     c.step(s, t, cmd);
     benchmark::DoNotOptimize(cmd.tau.data());
+    if (moving && cmd.ok()) {
+      s.v = cmd.v_next;
+      dynamics::integrate(c.model(), s.q, s.v, dt, qn);
+      s.q = qn;
+    }
+    polished += cmd.diagnostics.polished;
     const Diagnostics& d = cmd.diagnostics;
     total.add(d.t_total_us);
     kin.add(d.t_kinematics_us);
@@ -109,12 +134,17 @@ void run(benchmark::State& st, const std::string& file, bool go2) {
   iters.report(st, "iter");
   st.counters["contacts"] = cmd.num_contacts;
   st.counters["solved_frac"] = n ? static_cast<double>(solved) / n : 0.0;
+  st.counters["polished_frac"] = n ? static_cast<double>(polished) / n : 0.0;
 }
 
-void BM_Go2Standing(benchmark::State& st) { run(st, "go2_standing.yaml", true); }
-void BM_PandaSanding(benchmark::State& st) { run(st, "panda_sanding.yaml", false); }
+void BM_Go2Standing(benchmark::State& st) { run(st, "go2_standing.yaml", true, false); }
+void BM_Go2HeightSway(benchmark::State& st) { run(st, "go2_standing.yaml", true, true); }
+void BM_PandaSanding(benchmark::State& st) { run(st, "panda_sanding.yaml", false, false); }
+void BM_PandaSandingMoving(benchmark::State& st) { run(st, "panda_sanding.yaml", false, true); }
 BENCHMARK(BM_Go2Standing)->Unit(benchmark::kMicrosecond)->Iterations(2000);
+BENCHMARK(BM_Go2HeightSway)->Unit(benchmark::kMicrosecond)->Iterations(2000);
 BENCHMARK(BM_PandaSanding)->Unit(benchmark::kMicrosecond)->Iterations(2000);
+BENCHMARK(BM_PandaSandingMoving)->Unit(benchmark::kMicrosecond)->Iterations(2000);
 
 }  // namespace
 

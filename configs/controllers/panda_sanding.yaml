@@ -24,6 +24,9 @@ solver:
   max_iter: 3000
   eps_abs: 1.0e-9
   eps_rel: 1.0e-9
+  # Not yet retuned for the polish (the controller default): with it the sanding scenario misses
+  # its bounds (docs/controller.md, "Status").
+  polish: false
 tasks:
   - name: pad_xy
     type: frame_position

@@ -277,8 +277,7 @@ Controller Controller::from_yaml(const std::string& file) {
                             "' has no URDF effort limit; give one here");
 
   if (const YAML::Node r = root["regularization"]) {
-    check_keys(r, file, "regularization",
-               {"torques", "torques_toward", "contacts", "contacts_toward", "contact_velocity"});
+    check_keys(r, file, "regularization", {"torques", "torques_toward", "contacts", "contacts_toward"});
     cs.torque_regularization = read_double(r, file, "regularization", "torques", cs.torque_regularization);
     if (cs.torque_regularization < 0.0) throw ConfigError(file, "regularization.torques", "must be >= 0");
     if (r["torques_toward"]) {
@@ -297,9 +296,6 @@ Controller Controller::from_yaml(const std::string& file) {
       if (cs.regularize_to_equilibrium && !model->floating_base)
         throw ConfigError(file, "regularization.contacts_toward", "'equilibrium' needs a floating base");
     }
-    if (r["contact_velocity"])  // (t1, t2, n) or one weight for all three
-      cs.contact_velocity_weight = read_axes(r["contact_velocity"], file, "regularization.contact_velocity",
-                                             3, 0.0, "contact velocity weight");
   }
   if (const YAML::Node jl = root["joint_limits"]) {
     check_keys(jl, file, "joint_limits", {"enabled", "weight"});

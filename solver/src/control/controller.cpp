@@ -94,9 +94,8 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
     task_row_.push_back(m_task_);
     m_task_ += t.dim;
   }
-  m_cv_ = settings_.contact_velocity_weight.maxCoeff() > 0.0 ? 3 * nc_ : 0;
   m_limit_ = settings_.joint_limits ? na_ : 0;
-  m_ = m_task_ + m_cv_ + m_limit_;
+  m_ = m_task_ + m_limit_;
   const int n3 = 3 * nc_;
   Jt_ = Eigen::MatrixXd::Zero(m_, nv_);
   rt_ = Eigen::VectorXd::Zero(m_);
@@ -308,18 +307,9 @@ void Controller::build_tasks(const State& s, const Targets& targets) noexcept {
   }
 }
 
-void Controller::build_contact_rows() noexcept {
-  // Contact-point velocity rows (target 0) and the equilibrium reference of lambda_c; both follow
-  // the contact slots of this tick.
+void Controller::build_contact_reference() noexcept {
+  // The equilibrium reference of lambda_c follows the contact slots of this tick.
   const int nact = contacts_.size();
-  if (m_cv_ > 0) {
-    auto J = Jt_.middleRows(m_task_, m_cv_);
-    J.setZero();
-    rt_.segment(m_task_, m_cv_).setZero();
-    Sc_.middleRows(m_task_, m_cv_).setZero();
-    for (int r = 0; r < 3 * nact; ++r)
-      J.row(r) = std::sqrt(settings_.contact_velocity_weight[r % 3]) * contacts_.jacobian().row(r);
-  }
   if (settings_.regularize_to_equilibrium) {
     // Minimum-norm solution of the six floating-base rows J_c,6ᵀ λ = g_6 dt (data.g is computed in
     // the kinematics stage): λ = J_c,6 (J_c,6ᵀ J_c,6 + εI)⁻¹ g_6 dt; ε keeps one or two contacts
@@ -390,7 +380,7 @@ bool Controller::limit_rows(const State& s) noexcept {
     if (vj <= limit_hi_[j] + tol && vj >= limit_lo_[j] - tol) continue;
     any = true;
     ++limited;
-    const int row = m_task_ + m_cv_ + j;
+    const int row = m_task_ + j;
     // Z column for this row: L^-1 (w e_j).
     auto z = Z_.col(row);
     z.setZero();
@@ -469,7 +459,7 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
   llt_.compute(d.M);
   if (llt_.info() != Eigen::Success) return fail(StepStatus::kNumericalFailure);
   build_tasks(s, targets);
-  build_contact_rows();
+  build_contact_reference();
   if (m_limit_ > 0) {
     Jt_.bottomRows(m_limit_).setZero();
     rt_.tail(m_limit_).setZero();

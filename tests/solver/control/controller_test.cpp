@@ -326,7 +326,7 @@ TEST(Controller, ForwardSolveWithTheseTorquesAgrees) {
     EXPECT_LT((v_fwd - cmd.v_next).lpNorm<Eigen::Infinity>(), 1e-6) << trial;
     ++compared;
   }
-  // Every solved trial agrees. Not every cold solve converges: on 11 of these 40 states (feet up to
+  // Every solved trial agrees. Not every cold solve converges: on 12 of these 40 states (feet up to
   // 1 mm into or above the ground, every velocity perturbed) the polish finds no consistent piece
   // and the ALM stops at max_iterations (docs/qpcc.md, "Not met"); their torques are not compared.
   RecordProperty("compared", compared);

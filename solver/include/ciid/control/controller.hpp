@@ -13,7 +13,6 @@
 //               A = Z_t^T Z_a, B = Z_t^T Z_c, C = Z_c^T Z_a, D = Z_c^T Z_c (no explicit inverse),
 //               v_fr = v - dt M^-1 b, b_task = J_task v_fr - r, g = J_c v_fr + (0, 0, c_N/dt)
 //   solve       the QPCC (warm-started from the previous tick, contacts matched by id)
-// Contact velocity (optional): rows W_cv^1/2 J_c,i v+ per contact slot (zero rows for empty slots).
 // Joint limits: enforced as high-weight velocity rows in a second solve. The first solve's v+ is
 // checked against [v_lo, v_hi] = [max(-vmax, (q_min - q)/dt), min(vmax, (q_max - q)/dt)]; joints
 // outside get a row W_lim^1/2 (v+_j - clamp(v+_j)) and the QPCC is solved again (warm).
@@ -52,9 +51,6 @@ struct ControllerSettings {
   // load shared by all feet, so unloading or sliding one foot costs, and at rest the reference is
   // exactly the equilibrium (no bias on the tasks).
   bool regularize_to_equilibrium = false;
-  // Rows W^1/2 (J_c v+) on the contact points' velocity (t1, t2, n weights): a foot in contact that
-  // slides, or a foot within the margin that moves, costs. 0 = no rows.
-  Eigen::Vector3d contact_velocity_weight = Eigen::Vector3d::Zero();
   bool joint_limits = true;
   double joint_limit_weight = 1e4;
   // QPCC settings. One difference from qpcc's defaults: the polish is on (exact optimum of the
@@ -148,7 +144,7 @@ class Controller {
 
  private:
   void build_tasks(const State& s, const Targets& t) noexcept;
-  void build_contact_rows() noexcept;
+  void build_contact_reference() noexcept;
   void remap_warm_start() noexcept;
   bool limit_rows(const State& s) noexcept;
 
@@ -159,7 +155,7 @@ class Controller {
   std::vector<TaskSpec> tasks_;
   ControllerSettings settings_;
   Eigen::VectorXd torque_limit_;  // na
-  int nv_ = 0, na_ = 0, nc_ = 0, m_ = 0, m_limit_ = 0, m_task_ = 0, m_cv_ = 0;
+  int nv_ = 0, na_ = 0, nc_ = 0, m_ = 0, m_limit_ = 0, m_task_ = 0;
   std::vector<int> task_row_;  // first row of each task
 
   // Workspace (sized in the constructor).
