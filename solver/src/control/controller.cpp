@@ -111,6 +111,8 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
   solver_.problem.lambda_a_max = torque_limit_ * settings_.dt;
   solver_.problem.Wa.setConstant(settings_.torque_regularization);
   solver_.problem.Wc.setConstant(settings_.contact_regularization);
+  if (settings_.regularize_to_equilibrium && !M.floating_base)
+    throw ConfigError(source, "regularization.contacts_toward", "'equilibrium' needs a floating base");
   prev_ids_.assign(static_cast<std::size_t>(nc_), contact::ContactId{});
   ws_xhat_ = Eigen::VectorXd::Zero(na_ + n3);
   ws_y_ = Eigen::VectorXd::Zero(na_ + n3);
@@ -305,6 +307,26 @@ void Controller::build_tasks(const State& s, const Targets& targets) noexcept {
   }
 }
 
+void Controller::build_contact_reference() noexcept {
+  // The equilibrium reference of lambda_c follows the contact slots of this tick.
+  const int nact = contacts_.size();
+  if (settings_.regularize_to_equilibrium) {
+    // Minimum-norm solution of the six floating-base rows J_c,6ᵀ λ = g_6 dt (data.g is computed in
+    // the kinematics stage): λ = J_c,6 (J_c,6ᵀ J_c,6 + εI)⁻¹ g_6 dt; ε keeps one or two contacts
+    // (rank < 6) solvable, as a least-squares fit.
+    Eigen::VectorXd& ref = solver_.problem.lambda_c_ref;
+    ref.setZero();
+    if (nact > 0) {
+      const auto J6 = contacts_.jacobian().topRows(3 * nact).leftCols<6>();
+      Eigen::Matrix<double, 6, 6> G;
+      G.noalias() = J6.transpose() * J6;
+      G.diagonal().array() += 1e-9 * (1.0 + G.diagonal().maxCoeff());
+      const Eigen::Matrix<double, 6, 1> y = G.ldlt().solve(data_->g.head<6>() * settings_.dt);
+      ref.head(3 * nact).noalias() = J6 * y;
+    }
+  }
+}
+
 void Controller::remap_warm_start() noexcept {
   // The solver's warm start is stored by slot; contacts are matched to last tick's by id so a
   // foot that keeps touching keeps its impulse even when another contact appears before it.
@@ -409,8 +431,9 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
   dynamics::crba(M, d, q_);
   dynamics::nonlinear_effects(M, d, q_, s.v);
   b_ = d.nle;
-  if (settings_.regularize_to_gravity) {
+  if (settings_.regularize_to_gravity || settings_.regularize_to_equilibrium)
     dynamics::generalized_gravity(M, d, q_);
+  if (settings_.regularize_to_gravity) {
     solver_.problem.lambda_a_ref = d.g.tail(na_) * dt;
   }
   dynamics::com_jacobian(M, d, q_);
@@ -436,6 +459,7 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
   llt_.compute(d.M);
   if (llt_.info() != Eigen::Success) return fail(StepStatus::kNumericalFailure);
   build_tasks(s, targets);
+  build_contact_reference();
   if (m_limit_ > 0) {
     Jt_.bottomRows(m_limit_).setZero();
     rt_.tail(m_limit_).setZero();
@@ -506,6 +530,7 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
   diag.t_solve_us = us_since(t0);
   const qpcc::Results& res = solver_.results;
   diag.solver_status = st;
+  diag.polished = res.polished;
   diag.primal_residual = res.primal_residual;
   diag.dual_residual = res.dual_residual;
   diag.complementarity = res.complementarity;

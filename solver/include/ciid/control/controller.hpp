@@ -45,10 +45,22 @@ struct ControllerSettings {
   double dt = 1e-3;                     // control period [s]
   double torque_regularization = 1e-8;  // Wa on lambda_a
   bool regularize_to_gravity = false;   // lambda_a_ref = g_joints(q) dt instead of 0
-  double contact_regularization = 0.0;  // Wc on lambda_c (toward zero)
+  double contact_regularization = 0.0;  // Wc on lambda_c
+  // lambda_c_ref: zero, or (floating base only) the minimum-norm contact impulses that hold the
+  // robot still against gravity this tick, J_c,baseᵀ λ = g_base(q) dt over the contacts present: the
+  // load shared by all feet, so unloading or sliding one foot costs, and at rest the reference is
+  // exactly the equilibrium (no bias on the tasks).
+  bool regularize_to_equilibrium = false;
   bool joint_limits = true;
   double joint_limit_weight = 1e4;
-  qpcc::Settings solver;
+  // QPCC settings. One difference from qpcc's defaults: the polish is on (exact optimum of the
+  // identified mode piece; a warm Go2 tick then needs no ALM iteration). The controller configs are
+  // tuned for it (docs/controller.md, "Cost"); the YAML may turn it off.
+  qpcc::Settings solver = [] {
+    qpcc::Settings s;
+    s.polish = true;
+    return s;
+  }();
 };
 
 struct State {
@@ -64,6 +76,7 @@ struct Diagnostics {
   int outer_iterations = 0;
   int solves = 0;          // 1, or 2 when joint-limit rows were added
   int limited_joints = 0;  // joints that got a limit row
+  bool polished = false;   // the last solve ended on the polish (exact optimum of its mode piece)
   double primal_residual = 0, dual_residual = 0, complementarity = 0;
   int contacts = 0, contacts_dropped = 0;
   double t_kinematics_us = 0, t_collision_us = 0, t_assembly_us = 0, t_solve_us = 0, t_total_us = 0;
@@ -131,6 +144,7 @@ class Controller {
 
  private:
   void build_tasks(const State& s, const Targets& t) noexcept;
+  void build_contact_reference() noexcept;
   void remap_warm_start() noexcept;
   bool limit_rows(const State& s) noexcept;
 
