@@ -11,6 +11,7 @@
 #include "ciid/contact/contact_set.hpp"
 #include "ciid/dynamics/algorithms.hpp"
 #include "ciid/scenario/scenario.hpp"
+#include "ciid/sim/yaml_values.hpp"
 
 namespace ciid::scenario {
 
@@ -20,19 +21,13 @@ namespace fs = std::filesystem;
 
 std::string key_join(const std::string& a, const std::string& b) { return a.empty() ? b : a + "." + b; }
 
+// Numbers and lists as the scene loader reads them (one helper, the same messages).
 double num(const YAML::Node& n, const std::string& file, const std::string& key) {
-  try {
-    const double d = n.as<double>();
-    if (!std::isfinite(d)) throw ConfigError(file, key, "must be finite");
-    return d;
-  } catch (const YAML::Exception&) {
-    throw ConfigError(file, key, "expected a number");
-  }
+  return sim::get_double(n, file, key);
 }
 
 Eigen::Vector3d vec3(const YAML::Node& n, const std::string& file, const std::string& key) {
-  if (!n.IsSequence() || n.size() != 3) throw ConfigError(file, key, "expected a list of 3 numbers");
-  return {num(n[0], file, key + "[0]"), num(n[1], file, key + "[1]"), num(n[2], file, key + "[2]")};
+  return sim::get_vector(n, 3, file, key);
 }
 
 Eigen::Matrix3d rpy_matrix(const Eigen::Vector3d& rpy) {

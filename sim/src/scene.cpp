@@ -10,6 +10,7 @@
 
 #include "ciid/common/config_error.hpp"
 #include "ciid/dynamics/urdf.hpp"
+#include "ciid/sim/yaml_values.hpp"
 #include "contact_adapter.hpp"
 
 #ifndef CIID_SHARED_DIR_DEFAULT
@@ -19,6 +20,10 @@
 namespace ciid::sim {
 
 namespace {
+
+// The shared readers (ciid/sim/yaml_values.hpp), next to the overload below.
+using ciid::sim::get_double;
+using ciid::sim::get_vector;
 
 std::string str(const std::filesystem::path& p) { return p.string(); }
 
@@ -53,28 +58,10 @@ void substitute(YAML::Node node, const YAML::Node& params, const std::string& fi
   }
 }
 
-double get_double(const YAML::Node& n, const std::string& file, const std::string& key) {
-  try {
-    const double d = n.as<double>();
-    if (!std::isfinite(d)) throw ConfigError(file, key, "must be a finite number");
-    return d;
-  } catch (const YAML::Exception&) {
-    throw ConfigError(file, key, "expected a number");
-  }
-}
-
 double get_double(const YAML::Node& parent, const char* name, double dflt, const std::string& file,
                   const std::string& prefix) {
   const YAML::Node n = parent[name];
   return n ? get_double(n, file, prefix + name) : dflt;
-}
-
-Eigen::VectorXd get_vector(const YAML::Node& n, int size, const std::string& file, const std::string& key) {
-  if (!n.IsSequence() || static_cast<int>(n.size()) != size)
-    throw ConfigError(file, key, "expected a list of " + std::to_string(size) + " numbers");
-  Eigen::VectorXd v(size);
-  for (int i = 0; i < size; ++i) v(i) = get_double(n[static_cast<std::size_t>(i)], file, key);
-  return v;
 }
 
 // A per-joint property: a number (all joints) or a map joint name -> number ("default" allowed).
