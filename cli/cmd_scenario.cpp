@@ -266,7 +266,8 @@ struct TraceFeed {
 // the previous tick's prediction). The daemon (lockstep.wait_for_targets) waits for them, so the
 // run is the script's whatever the machine's speed. Returns the phase of each tick.
 std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller& c, tr::Participant& part,
-                               TraceFeed& feed, long steps, const std::atomic<bool>& abort) {
+                               TraceFeed& feed, long steps, const std::atomic<bool>& abort,
+                               std::vector<std::vector<double>>& weights) {
   constexpr long kLead = 8;  // < KEEP_LAST 10 of the schedule topic: nothing is overwritten in flight
   tr::PublisherOptions po;
   po.topic = tr::TopicSpec{"ciid/target_schedule", tr::QosClass::diagnostics};
@@ -306,6 +307,9 @@ std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller
     if (abort.load()) break;
     script.update(k, static_cast<double>(k) * dt, state);
     phases.push_back(script.phase());
+    std::vector<double> w;  // the weight scales the script gave this tick (for the trace)
+    for (const control::TaskTarget& x : script.targets()) w.push_back(x.weight_scale);
+    weights.push_back(std::move(w));
     fill_targets(c, script.targets(), static_cast<std::uint64_t>(k), m);
     m.header().seq(static_cast<std::uint64_t>(k + 1));
     m.header().stamp_ns(tr::monotonic_ns());
@@ -333,7 +337,8 @@ std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller
 // and the script's phase of each tick.
 struct ProcessExtras {
   std::map<long, SimSample> sim;
-  int contact_slots = 0;  // the controller's contact capacity
+  std::vector<std::vector<double>> weights;  // per tick, per task: the script's weight scales
+  int contact_slots = 0;                     // the controller's contact capacity
   std::vector<int> phases;
 };
 
@@ -379,6 +384,7 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
       for (const char* a : {"x", "y", "z"}) add("tgt_" + s.name + "_" + a);
     if (rotational(s.type)) add("ori_err_" + s.name);
     if (s.type == control::TaskType::kContactForce) add("tgt_" + s.name + "_f");
+    add("tgt_" + s.name + "_w");
   }
   const dynamics::Model& m = c.model();
   const bool base_frame = track_frame == "base" || track_frame == m.frames[0].name;
@@ -454,6 +460,10 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
     for (std::size_t ti = 0; ti < tasks.size(); ++ti) {
       const auto& s = tasks[ti];
       const std::string p = "task" + std::to_string(ti);
+      const auto tk = static_cast<std::size_t>(std::max(0L, tick));
+      t.set(ix["tgt_" + s.name + "_w"], tk < extra.weights.size() && ti < extra.weights[tk].size()
+                                            ? extra.weights[tk][ti]
+                                            : std::nan(""));
       if (!r.count(p + "_target0")) continue;
       if (ix.count("tgt_" + s.name + "_x")) {
         t.set(ix["tgt_" + s.name + "_x"], col(p + "_target0")[k]);
@@ -580,7 +590,7 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   const long steps = std::lround(sc.duration / c.settings().dt) + 1;  // + 1: the step after the last row
   std::thread streamer([&] {
     try {
-      extra.phases = stream_script(sc, c, *part, feed, steps, abort);
+      extra.phases = stream_script(sc, c, *part, feed, steps, abort, extra.weights);
     } catch (const std::exception& e) {
       stream_error = e.what();
     }
