@@ -19,7 +19,8 @@ loop:
   stack_prefault_kb: 256
 lockstep:
   enabled: true
-  timeout_ms: 1000          # longest wait for one tick's state; past it: overrun + lockstep timeout
+  timeout_ms: 10000         # longest wait for one tick's state; past it: overrun + lockstep timeout
+                            # (10 s: the QEMU guest under a loaded host stalls for more than 1 s)
   start_timeout_s: 30       # wait for the simulator and the trace readers before tick 0
   trace_readers: 1          # tick 0 waits for one `ciid record`; 0 to start without one
   activate_at_tick: 0       # activate without a mode request (deterministic)

@@ -2,11 +2,11 @@
 // MIT drivers on vcan0..vcan3, the base state and the tick marker go over DDS. Needs vcan: CTest
 // runs it through scripts/run-can-tests.sh (the QEMU guest here).
 //
-// What it checks: Go2 standing 10 s over CAN, twice in a row (the buses are shared): the robot
-// stands (pair.hpp check_run: height, tilt, solver status every tick), every tick on its own state
-// (zero overruns, zero lockstep timeouts), no trace sample lost, the daemon active from tick 1
-// (tick 0 has no motor reply yet), and the two traces identical bit for bit except the wall-clock
-// measurements.
+// What it checks: Go2 standing 10 s over CAN: the robot stands (pair.hpp check_run: height, tilt,
+// solver status every tick), every tick on its own state (zero overruns, zero lockstep timeouts),
+// no trace sample lost, the daemon active from tick 1 (tick 0 has no motor reply yet); then a
+// second run (2 s, the buses are shared so one after the other) whose trace equals the first 2 s
+// of the first bit for bit except the wall-clock measurements.
 //
 // History (docs/daemon.md, "Over CAN"): the Go2 used to sink (0.33 -> 0.11 m in 0.3 s) because
 // its joint state (the replies to the previous tick's frames) was a tick older than its base state;
@@ -27,14 +27,17 @@ TEST(LockstepCan, Go2StandsTenSecondsOverVcanAndTwoRunsGiveTheSameTrace) {
   const auto t0 = std::chrono::steady_clock::now();
   Pair a = start_pair(domain, z0, scene, daemon, "10", "0.05");
   stop_pair(a);
-  Pair b = start_pair(domain, z0, scene, daemon, "10", "0.05");
+  // The second run only as long as needed to compare (CI time: a tick costs ~30 ms in the guest).
+  Pair b = start_pair(domain, z0, scene, daemon, "2", "0.05");
   stop_pair(b);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("two 10 s lockstep runs over vcan in %.1f s of wall time\n", wall);
+  std::printf("lockstep over vcan: 10 s + 2 s runs in %.1f s of wall time\n", wall);
   const Csv ta = read_csv(a.csv), tb = read_csv(b.csv);
   check_run(a, ta, 1);
-  check_run(b, tb, 1);
-  expect_same_trace(ta, tb);
+  ASSERT_EQ(tb.rows.size(), 2000u) << ciid::test::read_file(b.dir + "/record.log");
+  Csv prefix = ta;
+  prefix.rows.resize(std::min(prefix.rows.size(), tb.rows.size()));
+  expect_same_trace(prefix, tb);
   if (!::testing::Test::HasFailure()) {
     std::filesystem::remove_all(a.dir);
     std::filesystem::remove_all(b.dir);

@@ -119,7 +119,11 @@ inline void check_run(const Pair& p, const Csv& t, std::size_t first_active = 0)
   EXPECT_EQ(p.daemon.status, 0) << dlog;
   EXPECT_EQ(p.sim.status, 0) << slog;
   EXPECT_NE(rlog.find("recorded 10000 ticks"), std::string::npos) << rlog;
-  EXPECT_NE(rlog.find("(0 lost in transport, 0 dropped by the recorder, 0 invalid)"), std::string::npos)
+  // Rows before the first active one carry other counts (no tasks, no contacts): the recorder
+  // then adds how many rows differ from the first.
+  EXPECT_NE(rlog.find(first_active == 0 ? "(0 lost in transport, 0 dropped by the recorder, 0 invalid)"
+                                        : "(0 lost in transport, 0 dropped by the recorder, 0 invalid"),
+            std::string::npos)
       << rlog;
   EXPECT_NE(dlog.find("overruns 0 (0 slots)"), std::string::npos) << dlog;
   EXPECT_NE(dlog.find("lockstep, 0 timeouts"), std::string::npos) << dlog;
