@@ -214,7 +214,7 @@ double objective_of(Workspace& w, const Eigen::VectorXd& x) {
 // violated) always; dual ones (a held inequality whose multiplier has the wrong sign, so that
 // releasing it lowers the objective) only when `dual`, i.e. once the angles are stationary: a
 // multiplier at a non-stationary angle says nothing about the piece's optimum.
-int correct_guess(const Problem& p, Workspace& w, const Tolerances& tol, bool dual) {
+int correct_guess(const Problem& p, Workspace& w, const Tolerances& tol, bool dual, int& early_sticks) {
   const Index na = w.dims.na, nc = w.dims.nc;
   int changes = 0;
   for (Index j = 0; j < nc; ++j) {
@@ -267,10 +267,12 @@ int correct_guess(const Problem& p, Workspace& w, const Tolerances& tol, bool du
           if (mu > 0 && speed < -tol.sigma) corner = 1, ++changes;
         } else if (dual && co * w.nu[r + 3] + si * w.nu[r + 4] > tol.grad) {
           corner = 0, ++changes;  // speed ≥ 0 is not binding: a plain slide
-        } else if (dual && co * w.nu[r] + si * w.nu[r + 1] > tol.grad) {
-          // The force wants inside the cone: sticking. Only at a stationary angle: at any other
-          // the multiplier says nothing about the piece's optimum, and switching there cycles
-          // (stick outside the cone -> slide -> held -> stick ...) without ever turning the angle.
+        } else if ((dual || early_sticks > 0) && co * w.nu[r] + si * w.nu[r + 1] > tol.grad) {
+          // The force wants inside the cone: sticking. At a non-stationary angle the multiplier
+          // says little about the piece's optimum, but the switch usually pays (turning the angle
+          // first costs solves); it is allowed a few times only, since it can cycle (stick
+          // outside the cone -> slide -> held -> stick ...) without ever turning the angle.
+          if (!dual) --early_sticks;
           m = Mode::Stick, corner = 0, ++changes;
         }
         break;
@@ -307,7 +309,7 @@ int correct_guess(const Problem& p, Workspace& w, const Tolerances& tol, bool du
     ++changes;
     // No room for another row (a sliding piece with most actuators at bounds): the bound is met
     // by turning the sliding angles instead, the optimum over the angles then lies on it.
-    if (worst_a != 0 && w.ptied < 0 && build_rows(p, w) + 1 > na + 3 * nc && any_angle(p, w)) {
+    if (w.psearch && worst_a != 0 && w.ptied < 0 && build_rows(p, w) + 1 > na + 3 * nc && any_angle(p, w)) {
       w.ptied = worst;
       w.ptied_sign = worst_a;
     } else {
@@ -586,6 +588,7 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
   w.ps.setZero();
   set_tolerances();
   bool evaluated = false, released = false;
+  int early_sticks = static_cast<int>(w.dims.nc);
   while (out.solves < st.polish_max_solves) {
     if (!evaluated) {
       if (!evaluate(p, w, tol, out.solves)) {
@@ -594,7 +597,7 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
         // back the violated ones one by one (tying one to the angles when there is no room).
         const bool any_bound =
             w.ptied >= 0 || std::any_of(w.pact.begin(), w.pact.end(), [](signed char a) { return a != 0; });
-        if (released || !any_bound) break;
+        if (!w.psearch || released || !any_bound) break;
         std::fill(w.pact.begin(), w.pact.end(), 0);
         w.ptied = -1;
         released = true;
@@ -603,7 +606,7 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
       evaluated = true;
     }
     set_tolerances();
-    if (correct_guess(p, w, tol, false) > 0) {
+    if (correct_guess(p, w, tol, false, early_sticks) > 0) {
       evaluated = false;
       continue;
     }
@@ -620,7 +623,7 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
         w.ptied = -1;  // the bound does not bind: free angles move the actuator back inside
         continue;
       }
-      if (correct_guess(p, w, tol, true) > 0) {
+      if (correct_guess(p, w, tol, true, early_sticks) > 0) {
         evaluated = false;
         continue;
       }
@@ -629,7 +632,7 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
       return out;
     }
     if (gmax <= gtol) {
-      if (correct_guess(p, w, tol, true) > 0) {
+      if (correct_guess(p, w, tol, true, early_sticks) > 0) {
         evaluated = false;
         continue;
       }
@@ -722,6 +725,7 @@ bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best,
   const Index nc = w.dims.nc;
   if (nc == 0) return false;
   save_best(w);
+  w.psearch = true;
   bool replaced = false;
   const int directions = std::clamp(st.explore_directions, 1, 8);
   constexpr int kMaxAlt = 2 + 8;
@@ -801,6 +805,7 @@ bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best,
     if (!improved) break;
   }
   restore_best(w);
+  w.psearch = false;
   w.polish_valid = true;
   return replaced;
 }

@@ -62,7 +62,7 @@ void run_batch(int nc, int instances, unsigned seed, double required = 0.95) {
 }
 
 // With the polish and the cold neighbourhood search the solver reaches the enumerated optimum on
-// 198/200 (1 contact) and 58/60 (2 contacts) of these instances (see docs/qpcc.md, "Status"); the
+// 198/200 (1 contact) and 59/60 (2 contacts) of these instances (see docs/qpcc.md, "Status"); the
 // misses are printed with their gaps.
 TEST(QpccGlobal, OneContactMatchesEnumeration) { run_batch(1, 200, 11); }
 TEST(QpccGlobal, TwoContactsMatchEnumeration) { run_batch(2, 60, 12); }

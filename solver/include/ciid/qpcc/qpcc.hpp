@@ -185,6 +185,10 @@ struct Workspace {
   Eigen::Index ptied = -1;
   signed char ptied_sign = 0;
   Eigen::VectorXd pdh, pv;  // nc: ∇θ of the tied actuator's value, scratch
+  // Set during the neighbourhood search only: its polishes may also tie a bound to the angles and
+  // release the bounds of an inconsistent piece (the polishes of a plain solve fail fast there and
+  // let the augmented Lagrangian go on, which more often ends solved).
+  bool psearch = false;
   // Best solution of the neighbourhood search.
   Eigen::VectorXd bx, by, bs, bys, btheta;
   std::vector<Mode> bmodes;
