@@ -24,10 +24,13 @@ endif()
 set(CIID_SHARED_DIR ${CIID_SHARED_DIR_DEFAULT} CACHE PATH "Folder holding models/ and tools/vcan-vm/")
 
 # Adds a GoogleTest executable registered with CTest.
-#   ciid_add_test(NAME name SOURCES a.cpp ... LIBS lib ... [LABELS l ...] [ALLOC_COUNTER])
-# ALLOC_COUNTER links the malloc-counting hook (tests/common/alloc_counter).
+#   ciid_add_test(NAME name SOURCES a.cpp ... LIBS lib ... [LABELS l ...] [ALLOC_COUNTER]
+#                 [TIMEOUT s] [RESOURCE_LOCK name])
+# ALLOC_COUNTER links the malloc-counting hook (tests/common/alloc_counter). RESOURCE_LOCK
+# dds_pid_domain: the test picks its DDS domain from its pid, in a range other such tests share,
+# so two of them at once (ctest -j) could meet on one domain and read each other's samples.
 function(ciid_add_test)
-  cmake_parse_arguments(T "ALLOC_COUNTER" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "ALLOC_COUNTER" "NAME;TIMEOUT;RESOURCE_LOCK" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES})
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} ciid::test_common GTest::gtest GTest::gmock
                                           GTest::gtest_main ciid::options)
@@ -40,5 +43,11 @@ function(ciid_add_test)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
-  gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+  if(T_RESOURCE_LOCK)
+    # LABELS last: an empty label list would otherwise shift the pairs that follow it.
+    gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT} RESOURCE_LOCK
+                         ${T_RESOURCE_LOCK} LABELS "${T_LABELS}")
+  else()
+    gtest_discover_tests(${T_NAME} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+  endif()
 endfunction()

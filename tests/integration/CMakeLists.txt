@@ -5,7 +5,7 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
   set(CIID_INTEGRATION_PATHS CIIDD_PATH="$<TARGET_FILE:ciidd>" CIID_SIM_PATH="$<TARGET_FILE:ciid-sim>"
                              CIID_CLI_PATH="$<TARGET_FILE:ciid>")
   ciid_add_test(NAME test_integration_lockstep_dds SOURCES lockstep_dds_test.cpp LIBS ciid::daemon ciid::sim
-                TIMEOUT 900)
+                TIMEOUT 900 RESOURCE_LOCK dds_pid_domain)
   target_compile_definitions(test_integration_lockstep_dds PRIVATE ${CIID_INTEGRATION_PATHS})
   add_dependencies(test_integration_lockstep_dds ciidd ciid-sim ciid)
 

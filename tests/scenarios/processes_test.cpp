@@ -130,23 +130,7 @@ TEST(ScenarioProcesses, Go2PushBetweenCiiddAndCiidSimWithinBoundsAndRepeatable) 
   EXPECT_EQ(s["processes"]["ciidd_exit"].get<int>(), 0);
 
   ASSERT_EQ(run("go2_standing_push", b), 0);
-  const auto ra = cells(a / "daemon_trace.csv"), rb = cells(b / "daemon_trace.csv");
-  ASSERT_EQ(ra.size(), rb.size());
-  ASSERT_GT(ra.size(), 1u);
-  const std::vector<std::string>& head = ra[0];
-  for (std::size_t r = 1; r < ra.size(); ++r) {
-    ASSERT_EQ(ra[r].size(), head.size());
-    for (std::size_t c = 0; c < head.size(); ++c) {
-      const std::string& n = head[c];
-      // Wall-clock measurements and publication stamps differ between runs; nothing else may.
-      // seq counts every trace the daemon published, including those sent while it waited for the
-      // simulator before the first lockstep tick (a wall-clock amount); the tick column aligns rows.
-      if (n == "seq" || n == "stamp_ns" || n == "solve_time_us" || n == "tick_duration_us" ||
-          n == "wakeup_latency_us")
-        continue;
-      ASSERT_EQ(ra[r][c], rb[r][c]) << n << " at row " << r;
-    }
-  }
+  expect_same_except_wall_clock(a / "daemon_trace.csv", b / "daemon_trace.csv");
   fs::remove_all(a);
   fs::remove_all(b);
 }

@@ -18,11 +18,11 @@ set_tests_properties(ciid_sim_rejects_bad_fault_override PROPERTIES
 find_package(mujoco REQUIRED)
 ciid_add_test(NAME test_sim_mujoco_crosscheck SOURCES mujoco_crosscheck_test.cpp LIBS ciid::sim mujoco::mujoco)
 # Real-time mode facing a DDS peer (in-process and the executable); a few seconds each.
-ciid_add_test(NAME test_sim_frontend_dds SOURCES frontend_dds_test.cpp LIBS ciid_sim_rt ALLOC_COUNTER TIMEOUT 120)
+ciid_add_test(NAME test_sim_frontend_dds SOURCES frontend_dds_test.cpp LIBS ciid_sim_rt ALLOC_COUNTER TIMEOUT 120 RESOURCE_LOCK dds_pid_domain)
 target_compile_definitions(test_sim_frontend_dds PRIVATE CIID_SIM_EXE="$<TARGET_FILE:ciid-sim>")
 add_dependencies(test_sim_frontend_dds ciid-sim)
 # DDS stream faults: a peer subscriber and ciidd's core end to end against the real-time loop.
-ciid_add_test(NAME test_sim_fault_dds SOURCES fault_dds_test.cpp LIBS ciid_sim_rt ciid::daemon TIMEOUT 180)
+ciid_add_test(NAME test_sim_fault_dds SOURCES fault_dds_test.cpp LIBS ciid_sim_rt ciid::daemon TIMEOUT 180 RESOURCE_LOCK dds_pid_domain)
 # Real-time mode with the motor drivers on vcan, and the CAN fault injection (sim level, against
 # ciidd's core end to end, SIGKILL of a commander): need vcan0..3, so they run as the single CTest
 # entry sim_can_vm_suite through scripts/run-can-tests.sh (directly where vcan exists, else in the

@@ -623,15 +623,9 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
         w.ptied = -1;  // the bound does not bind: free angles move the actuator back inside
         continue;
       }
-      if (correct_guess(p, w, tol, true, early_sticks) > 0) {
-        evaluated = false;
-        continue;
-      }
-      write_solution(p, w);
-      out.success = true;
-      return out;
     }
-    if (gmax <= gtol) {
+    // Stationary (a tied bound's step found nothing to do, or the free angles' gradient vanishes).
+    if (w.ptied >= 0 || gmax <= gtol) {
       if (correct_guess(p, w, tol, true, early_sticks) > 0) {
         evaluated = false;
         continue;
