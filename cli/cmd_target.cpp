@@ -2,12 +2,15 @@
 // timed waypoints. A TaskTargets sample updates the tasks it names (docs/topics.md).
 //
 //   ciid target --task ee --kind position --position 0.5,0,0.3
-//   ciid target --file targets.yaml
+//   ciid target --file targets.yaml [--at-tick N]
 //   ciid target --waypoints jump.yaml
 //
 // YAML: a target is a map {name, kind, position, orientation, velocity, angular_velocity, force,
 // joints, kp, kd, weight, active}; --file takes {tasks: [target, ...]}; --waypoints takes
-// {waypoints: [{t: seconds, tasks: [target, ...]}, ...]} with t increasing.
+// {waypoints: [{t: seconds, tasks: [target, ...]}, ...]} with t increasing, streamed in time, or
+// {waypoints: [{tick: N, tasks: [...]}, ...]} with tick increasing: sent at once on
+// rt/ciid/target_schedule, each applied by the daemon at its tick (Trace.tick; exact in lockstep).
+// --at-tick does the same for --task or --file.
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
@@ -15,6 +18,7 @@
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <thread>
 
 #include "ciid/common/config_error.hpp"
@@ -50,7 +54,21 @@ struct TargetArgs {
   ciid::cli::DdsOptions dds;
   TargetSpec one;
   std::string file, waypoints;
+  std::optional<std::uint64_t> at_tick;  // --at-tick: scheduled, not immediate
+  std::uint64_t at_tick_value = 0;
 };
+
+// One sample to send: when (seconds from start, for time-stamped waypoints) or at which daemon
+// tick (scheduled targets), and what.
+struct Scheduled {
+  double time = 0;
+  std::optional<std::uint64_t> tick;
+  msg::TaskTargets targets;
+};
+
+// Fewer than the schedule topic's KEEP_LAST 10 samples unacknowledged at a time: a reliable
+// KEEP_LAST writer would otherwise overwrite a sample a reader has not yet received.
+constexpr std::uint64_t kScheduleInFlight = 8;
 
 template <std::size_t N>
 void set_fixed(std::array<double, N>& dst, const std::vector<double>& v, const std::string& file,
@@ -174,24 +192,48 @@ void check(const msg::TaskTargets& t, const std::string& source) {
                             std::string("targets would be rejected by the daemon: ") + tr::reject_name(why));
 }
 
-void run_target(const TargetArgs& a) {
-  std::vector<std::pair<double, msg::TaskTargets>> schedule;  // (time from start, targets)
-  if (!a.waypoints.empty()) {
-    const auto root = load(a.waypoints);
-    const auto wps = root["waypoints"];
-    if (!wps || !wps.IsSequence() || wps.size() == 0)
-      throw ciid::ConfigError(a.waypoints, "waypoints", "expected a non-empty list of {t, tasks}");
-    double last_t = -1;
-    for (std::size_t i = 0; i < wps.size(); ++i) {
-      const std::string key = "waypoints[" + std::to_string(i) + "]";
-      if (!wps[i]["t"]) throw ciid::ConfigError(a.waypoints, key + ".t", "missing");
-      const double t = wps[i]["t"].as<double>();
-      if (!(t > last_t)) throw ciid::ConfigError(a.waypoints, key + ".t", "times must increase");
-      last_t = t;
-      schedule.emplace_back(t, targets_from_yaml(wps[i]["tasks"], a.waypoints, key + ".tasks"));
+// Waypoints: all stamped with a time `t` (streamed in time) or all with a daemon `tick` (scheduled).
+std::vector<Scheduled> waypoints_from_yaml(const std::string& file) {
+  const auto root = load(file);
+  const auto wps = root["waypoints"];
+  if (!wps || !wps.IsSequence() || wps.size() == 0)
+    throw ciid::ConfigError(file, "waypoints", "expected a non-empty list of {t, tasks} or {tick, tasks}");
+  const bool by_tick = static_cast<bool>(wps[0]["tick"]);
+  const char* stamp = by_tick ? "tick" : "t";
+  std::vector<Scheduled> out;
+  for (std::size_t i = 0; i < wps.size(); ++i) {
+    const std::string key = "waypoints[" + std::to_string(i) + "]";
+    if (wps[i]["t"] && wps[i]["tick"])
+      throw ciid::ConfigError(file, key, "give t (seconds) or tick (daemon tick), not both");
+    if (!wps[i][stamp])
+      throw ciid::ConfigError(file, key + "." + stamp,
+                              std::string("missing (") + (i == 0 ? "" : "waypoints[0] has it; ") +
+                                  "every waypoint gives t, or every waypoint gives tick)");
+    Scheduled s;
+    try {
+      if (by_tick)
+        s.tick = wps[i]["tick"].as<std::uint64_t>();
+      else
+        s.time = wps[i]["t"].as<double>();
+    } catch (const YAML::Exception&) {
+      throw ciid::ConfigError(file, key + "." + stamp,
+                              by_tick ? "expected a tick number (0 or more)" : "expected seconds");
     }
+    if (!out.empty() && (by_tick ? !(*s.tick > *out.back().tick) : !(s.time > out.back().time)))
+      throw ciid::ConfigError(file, key + "." + stamp,
+                              by_tick ? "ticks must increase" : "times must increase");
+    s.targets = targets_from_yaml(wps[i]["tasks"], file, key + ".tasks");
+    out.push_back(s);
+  }
+  return out;
+}
+
+void run_target(const TargetArgs& a) {
+  std::vector<Scheduled> schedule;
+  if (!a.waypoints.empty()) {
+    schedule = waypoints_from_yaml(a.waypoints);
   } else if (!a.file.empty()) {
-    schedule.emplace_back(0.0, targets_from_yaml(load(a.file)["tasks"], a.file, "tasks"));
+    schedule.push_back({0.0, a.at_tick, targets_from_yaml(load(a.file)["tasks"], a.file, "tasks")});
   } else {
     if (a.one.name.empty()) {
       std::cerr << "ciid target: give --task NAME (with --kind and values), --file or --waypoints\n";
@@ -200,25 +242,36 @@ void run_target(const TargetArgs& a) {
     msg::TaskTargets t;
     t.n(1);
     t.tasks()[0] = from_spec(a.one);
-    schedule.emplace_back(0.0, t);
+    schedule.push_back({0.0, a.at_tick, t});
   }
-  for (const auto& [time, t] : schedule)
-    check(t, a.waypoints.empty() ? (a.file.empty() ? "<command line>" : a.file) : a.waypoints);
+  for (const auto& s : schedule)
+    check(s.targets, a.waypoints.empty() ? (a.file.empty() ? "<command line>" : a.file) : a.waypoints);
 
+  // Scheduled targets go on their own topic (every sample kept, in order); the daemon queues them
+  // until their tick. Immediate ones on rt/ciid/targets (latched: the freshest wins).
+  const bool scheduled = schedule.front().tick.has_value();
   auto participant = ciid::cli::make_participant(a.dds, "ciid-target");
-  tr::Publisher<msg::TaskTargets> pub(participant);
+  tr::PublisherOptions po;
+  if (scheduled) po.topic = tr::kTargetScheduleTopic;
+  tr::Publisher<msg::TaskTargets> pub(participant, po);
   if (!pub.wait_for_matched(1, ciid::cli::wait_time(a.dds)))
     ciid::cli::nobody_there("target", "subscriber", pub.topic_name(), a.dds);
   ciid::cli::install_interrupt_handler();
   const auto start = std::chrono::steady_clock::now();
   std::uint64_t seq = 0;
-  for (auto [time, t] : schedule) {
+  for (auto [time, tick, t] : schedule) {
     const auto due = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                  std::chrono::duration<double>(time));
     while (std::chrono::steady_clock::now() < due) {
       if (ciid::cli::interrupted()) return;
       std::this_thread::sleep_until(std::min(due, std::chrono::steady_clock::now() + 50ms));
     }
+    if (scheduled && seq > 0 && seq % kScheduleInFlight == 0 &&
+        !pub.wait_for_acknowledgments(ciid::cli::wait_time(a.dds))) {
+      std::cerr << "ciid target: scheduled targets not acknowledged by every subscriber\n";
+      throw ciid::cli::Exit{1};
+    }
+    t.apply_at_tick(tick.value_or(0));
     t.header().seq(++seq);
     t.header().stamp_ns(tr::monotonic_ns());
     if (!pub.write(t)) {
@@ -254,12 +307,20 @@ void add_target_command(CLI::App& app) {
   cmd->add_option("--weight", s.weight, "Weight override");
   cmd->add_flag("--inactive", s.inactive, "Switch the task off");
   auto* file = cmd->add_option("--file", args->file, "YAML file {tasks: [...]}")->check(CLI::ExistingFile);
-  cmd->add_option("--waypoints", args->waypoints,
-                  "YAML file {waypoints: [{t, tasks}, ...]}, streamed in time")
-      ->check(CLI::ExistingFile)
-      ->excludes(file);
+  auto* waypoints = cmd->add_option("--waypoints", args->waypoints,
+                                    "YAML file {waypoints: [{t, tasks}, ...]} streamed in time, or "
+                                    "[{tick, tasks}, ...] scheduled at daemon ticks")
+                        ->check(CLI::ExistingFile)
+                        ->excludes(file);
+  auto* at_tick =
+      cmd->add_option("--at-tick", args->at_tick_value,
+                      "Apply at this daemon tick (Trace.tick; held in the daemon's target queue until then)")
+          ->excludes(waypoints);
   ciid::cli::add_dds_options(cmd, args->dds);
-  cmd->callback([args] { run_target(*args); });
+  cmd->callback([args, at_tick] {
+    if (at_tick->count() > 0) args->at_tick = args->at_tick_value;
+    run_target(*args);
+  });
 }
 const ciid::cli::Registrar registrar{"target", &add_target_command};
 

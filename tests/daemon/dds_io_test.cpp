@@ -467,7 +467,7 @@ TEST(DdsIo, DiagnosticsCarrySolverAndLockstepCounters) {
 }
 
 namespace {
-const tr::TopicSpec kSchedule{"ciid/target_schedule", tr::QosClass::diagnostics};
+const tr::TopicSpec kSchedule = tr::kTargetScheduleTopic;
 // One base-pose target whose height tags it; stamped for `at` (0: now).
 msg::TaskTargets base_target(std::uint64_t at, double z, std::uint64_t seq) {
   msg::TaskTargets t{};

@@ -167,6 +167,66 @@ TEST(Cli, TargetFromOptionsAndStreamedWaypoints) {
   std::filesystem::remove(wp);
 }
 
+// --at-tick and tick-stamped waypoints go on rt/ciid/target_schedule, every one kept and in order
+// (more than the topic's KEEP_LAST 10 at once), each stamped with its daemon tick.
+TEST(Cli, ScheduledTargetsCarryTheirTick) {
+  tr::Participant p(options());
+  tr::SubscriberOptions<msg::TaskTargets> so;
+  so.topic = tr::kTargetScheduleTopic;
+  so.queue = true;
+  tr::Subscriber<msg::TaskTargets> schedule(p, so);
+  {
+    auto cli = ciid_cli({"target", "--task", "base", "--kind", "base-pose", "--position", "0,0,0.35",
+                         "--orientation", "0,0,0,1", "--at-tick", "1500"});
+    const std::string out = cli.read_all(20s);
+    ASSERT_EQ(cli.wait_for_exit(10s), 0) << out;
+  }
+  ASSERT_TRUE(schedule.wait_for_accepted(1, 5s));
+  msg::TaskTargets t;
+  ASSERT_TRUE(schedule.pop(t));
+  EXPECT_EQ(t.apply_at_tick(), 1500u);
+  EXPECT_EQ(t.tasks()[0].position()[2], 0.35);
+
+  const auto wp = temp_file("tick_waypoints.yaml");
+  constexpr int kWaypoints = 25;
+  {
+    std::ofstream f(wp);
+    f << "waypoints:\n";
+    for (int i = 0; i < kWaypoints; ++i)
+      f << "  - {tick: " << 100 + 10 * i << ", tasks: [{name: base, kind: base-pose, position: [0, 0, "
+        << 0.30 + 0.001 * i << "], orientation: [0, 0, 0, 1]}]}\n";
+  }
+  auto cli = ciid_cli({"target", "--waypoints", wp.string()});
+  const std::string out = cli.read_all(30s);
+  ASSERT_EQ(cli.wait_for_exit(10s), 0) << out;
+  ASSERT_TRUE(schedule.wait_for_accepted(1 + kWaypoints, 5s));
+  std::vector<msg::TaskTargets> got;
+  while (schedule.pop(t)) got.push_back(t);
+  ASSERT_EQ(got.size(), static_cast<std::size_t>(kWaypoints));
+  for (int i = 0; i < kWaypoints; ++i) {
+    EXPECT_EQ(got[i].apply_at_tick(), static_cast<std::uint64_t>(100 + 10 * i));
+    EXPECT_DOUBLE_EQ(got[i].tasks()[0].position()[2], 0.30 + 0.001 * i);
+  }
+
+  // Mixed stamps, and ticks that do not increase, are refused with the key named.
+  for (const auto& [body, key] :
+       {std::pair<std::string, std::string>{"  - {tick: 5, tasks: [{name: base}]}\n"
+                                            "  - {t: 0.5, tasks: [{name: base}]}\n",
+                                            "waypoints[1].tick"},
+        {"  - {tick: 5, tasks: [{name: base}]}\n  - {tick: 5, tasks: [{name: base}]}\n", "waypoints[1].tick"},
+        {"  - {tick: -3, tasks: [{name: base}]}\n", "waypoints[0].tick"}}) {
+    {
+      std::ofstream f(wp);
+      f << "waypoints:\n" << body;
+    }
+    auto bad = ciid_cli({"target", "--waypoints", wp.string()});
+    const std::string err = bad.read_all(20s);
+    EXPECT_EQ(bad.wait_for_exit(10s), 2) << err;
+    EXPECT_NE(err.find(key), std::string::npos) << err;
+  }
+  std::filesystem::remove(wp);
+}
+
 TEST(Cli, EchoPrintsSamplesAsJson) {
   tr::Participant p(options());
   Streamer<msg::RobotState> state(p, 10ms);

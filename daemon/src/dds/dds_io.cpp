@@ -77,9 +77,6 @@ double us(std::int64_t ns) { return static_cast<double>(ns) * 1e-3; }
 constexpr tr::TopicSpec kLockstepState{"ciid/state", tr::QosClass::diagnostics};
 constexpr tr::TopicSpec kLockstepBase{"ciid/base_state", tr::QosClass::diagnostics};
 constexpr tr::TopicSpec kLockstepCommand{"ciid/command", tr::QosClass::diagnostics};
-// Scheduled targets: reliable and in order, every sample delivered (KEEP_LAST 10: a sender keeps
-// fewer than 10 unacknowledged samples in flight, docs/daemon.md "Scheduled targets").
-constexpr tr::TopicSpec kTargetSchedule{"ciid/target_schedule", tr::QosClass::diagnostics};
 // Listener → loop handoff of schedule samples; the loop drains it every tick (and while waiting
 // in lockstep), so it holds what arrives within one tick. Full: dropped and counted.
 constexpr std::size_t kScheduleHandoff = 32;
@@ -155,7 +152,7 @@ struct DdsIo::Impl {
         period_ns(o.period_ns),
         queue(o.target_queue) {
     tr::SubscriberOptions<msg::TaskTargets> so;
-    so.topic = kTargetSchedule;
+    so.topic = tr::kTargetScheduleTopic;
     // Listener thread: every accepted sample into the handoff (the triple buffer behind
     // update() would skip samples), then wake a loop waiting for it in lockstep.
     so.on_sample = [this](const msg::TaskTargets& m) {

@@ -76,6 +76,11 @@ struct TopicOf<msg::Diagnostics> {
   static constexpr TopicSpec spec{"ciid/diagnostics", QosClass::diagnostics};
 };
 
+// Targets for a future tick (TaskTargets.apply_at_tick): reliable, in order, every sample kept
+// (KEEP_LAST 10, so a sender keeps fewer than 10 unacknowledged samples in flight); the daemon
+// holds them in its target queue until their tick (docs/daemon.md "Scheduled targets").
+inline constexpr TopicSpec kTargetScheduleTopic{"ciid/target_schedule", QosClass::diagnostics};
+
 // Full DDS topic name: "rt/" + (ns.empty() ? "" : ns + "/") + name.
 std::string full_topic_name(std::string_view ns, std::string_view name);
 
