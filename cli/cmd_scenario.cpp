@@ -1,24 +1,31 @@
-// `ciid scenario NAME [--lockstep|--realtime] [--duration S] [--set key=value ...] [--out DIR]`:
-// runs a scenario of configs/scenarios/ (or a scenario file) in closed loop, writes the trace
-// (trace.csv), the summary of metrics against the scenario's bounds (summary.json) and the plots,
-// and exits 1 when a metric misses its bound (2 for a configuration error).
+// `ciid scenario NAME [--lockstep|--realtime] [--can | --in-process] [--duration S]
+//  [--set key=value ...] [--out DIR]`: runs a scenario of configs/scenarios/ (or a scenario file) in
+// closed loop, writes the trace (trace.csv), the summary of metrics against the scenario's bounds
+// (summary.json) and the plots, and exits 1 when a metric misses its bound (2 for a configuration
+// error).
 //
 // How the loop is closed is written in the summary's "mode":
-//   in-process lockstep   the controller library (ciid::control) and the simulator library
-//                         (ciid::sim) in this process, one controller tick then one simulator step;
-//                         deterministic, as fast as the solver allows.
-//   in-process realtime   the same, paced at the controller's period on CLOCK_MONOTONIC deadlines;
-//                         ticks that finish late are counted as overruns.
-//   process lockstep      (--processes) ciid-sim --lockstep, ciidd with the scenario's daemon
-//                         config in lockstep, and `ciid record`, on a DDS domain of their own; the
-//                         trace is the daemon's. Only for scenarios with constant targets (targets
-//                         over DDS are not tied to a lockstep tick); metrics that need the
-//                         simulator's contact forces are reported unavailable.
+//   process lockstep      (default; --processes says it explicitly) the product: ciid-sim
+//                         --lockstep, ciidd with the scenario's daemon config in lockstep and
+//                         `ciid record`, on a DDS domain of their own, with this command sending
+//                         the script's targets, each stamped with its tick; the trace is the
+//                         daemon's, the simulator's contact forces come back in it.
+//   process lockstep over CAN  (--can) the same with ciidd's motors on SocketCAN (vcan0..):
+//                         the daemon config's vcan variant (io.mode can, the motor map), ciid-sim
+//                         emulating the motor drivers on the buses, the base state (with the
+//                         simulator's contacts) over DDS. Needs vcan (scripts/run-can-tests.sh).
+//   in-process lockstep   (--in-process) the controller library (ciid::control) and the simulator
+//                         library (ciid::sim) in this process, one controller tick then one
+//                         simulator step; deterministic, as fast as the solver allows.
+//   in-process realtime   (--realtime) the same, paced at the controller's period on
+//                         CLOCK_MONOTONIC deadlines; ticks that finish late are counted as
+//                         overruns. The processes run in lockstep only, so --realtime is in process.
 #include <signal.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -34,6 +41,7 @@
 #include <optional>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include "ciid/common/config_error.hpp"
 #include "ciid/control/controller.hpp"
@@ -49,7 +57,9 @@ namespace {
 
 struct Options {
   std::string name;
-  bool lockstep = false, realtime = false, processes = false, no_plot = false, quiet = false;
+  bool lockstep = false, realtime = false, processes = false, in_process = false, can = false,
+       no_plot = false, quiet = false;
+  std::string can_daemon, can_buses;
   std::optional<double> duration;
   std::vector<std::string> sets;
   std::string out;
@@ -213,6 +223,10 @@ struct SimSample {
   double fn = 0, fz = 0, ft = 0, penetration = 0;
   std::array<std::uint8_t, msg::MAX_CONTACTS> mode{};        // CONTACT_*
   std::array<Eigen::Vector3d, msg::MAX_CONTACTS> impulse{};  // world, N s
+  // The tasks' target and measured values (Trace.task_*): ciid record writes them only when its
+  // first tick had tasks, which over CAN it has not (tick 0 runs no controller).
+  std::uint32_t n_tasks = 0;
+  std::array<std::array<double, msg::TASK_VALUES>, msg::MAX_TASKS> task_target{}, task_measured{};
 };
 
 // The daemon's trace as it arrives (listener thread): the script's feedback and the simulator's
@@ -252,6 +266,12 @@ struct TraceFeed {
     }
     s.fn = s.fz = f.z();
     s.ft = f.head<2>().norm();
+    s.n_tasks = std::min<std::uint32_t>(t.n_tasks(), msg::MAX_TASKS);
+    for (std::size_t k = 0; k < s.n_tasks; ++k)
+      for (std::size_t v = 0; v < msg::TASK_VALUES; ++v) {
+        s.task_target[k][v] = t.task_target()[k][v];
+        s.task_measured[k][v] = t.task_measured()[k][v];
+      }
     const std::lock_guard<std::mutex> l(m);
     const auto tick = static_cast<long>(t.tick());
     predicted.emplace_back(tick, ok, fn);
@@ -340,12 +360,17 @@ struct ProcessExtras {
   std::vector<std::vector<double>> weights;  // per tick, per task: the script's weight scales
   int contact_slots = 0;                     // the controller's contact capacity
   std::vector<int> phases;
+  // Ticks from a command to the daemon trace that carries the contacts of the step it drove: 1
+  // over DDS (the state of tick k + 1); 2 over CAN, where the tick runs on the state read at the
+  // tick before (CanDdsIo), which it traces with that state's contacts.
+  int sim_offset = 1;
 };
 
 // The daemon's trace (ciid record columns) in the harness's column names, for the metrics. The
 // harness's row k holds the simulator step that followed tick k's command; the daemon traces a
-// step's contacts with the state it led to (tick k + 1), so row k takes them from tick k + 1 and
-// the last tick (no step after it here) is left out.
+// step's contacts with the state it led to (tick k + sim_offset), so row k takes them from there
+// and the last sim_offset ticks (no step after them here) are left out, as are the ticks before
+// the daemon first ran the controller (over CAN tick 0: no motor reply yet).
 scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, const control::Controller& c,
                         const std::vector<std::string>& motor_joints, const std::string& track_frame,
                         const ProcessExtras& extra) {
@@ -355,7 +380,11 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
     return it->second;
   };
   const std::size_t rows = col("time").size();
-  const std::size_t n = rows > 0 ? rows - 1 : 0;
+  const auto off = static_cast<std::size_t>(std::max(1, extra.sim_offset));
+  const std::size_t n = rows > off ? rows - off : 0;
+  std::size_t first = 0;
+  while (first < n && col("mode")[first] != static_cast<double>(msg::MODE_ACTIVATE)) ++first;
+  if (first == n) first = 0;  // never active: convert everything (the metrics then show it)
   const double dt = c.settings().dt;
   scenario::Trace t;
   std::map<std::string, int> ix;
@@ -401,7 +430,7 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
   // Lockstep: the trace's time is tick x period, so it names the tick (ciid record has no tick column).
   std::vector<double> ticks(rows);
   for (std::size_t k = 0; k < rows; ++k) ticks[k] = std::round(col("time")[k] / dt);
-  for (std::size_t k = 0; k < n; ++k) {
+  for (std::size_t k = first; k < n; ++k) {
     t.set(ix["t"], col("time")[k] - t0);
     const auto tick = static_cast<long>(ticks[k]);
     t.set(ix["phase"], tick >= 0 && static_cast<std::size_t>(tick) < extra.phases.size()
@@ -409,7 +438,7 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
                            : -1);
     const auto here = extra.sim.find(tick);
     const SimSample cs0 = here != extra.sim.end() ? here->second : SimSample{};
-    const auto next = extra.sim.find(static_cast<long>(ticks[k + 1]));
+    const auto next = extra.sim.find(static_cast<long>(ticks[k + off]));
     const SimSample ss0 = next != extra.sim.end() ? next->second : SimSample{};
     const double nan = std::nan("");
     const bool have = next != extra.sim.end();
@@ -464,23 +493,30 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
       t.set(ix["tgt_" + s.name + "_w"], tk < extra.weights.size() && ti < extra.weights[tk].size()
                                             ? extra.weights[tk][ti]
                                             : std::nan(""));
-      if (!r.count(p + "_target0")) continue;
+      // From ciid record's columns, else from the trace samples this command received.
+      const bool in_csv = r.count(p + "_target0") > 0;
+      if (!in_csv && ti >= cs0.n_tasks) continue;
+      auto task = [&](const std::string& w, int i) {
+        if (in_csv) return col(p + w + std::to_string(i))[k];
+        const auto& a = w == "_target" ? cs0.task_target : cs0.task_measured;
+        return a[ti][static_cast<std::size_t>(i)];
+      };
       if (ix.count("tgt_" + s.name + "_x")) {
-        t.set(ix["tgt_" + s.name + "_x"], col(p + "_target0")[k]);
-        t.set(ix["tgt_" + s.name + "_y"], col(p + "_target1")[k]);
-        t.set(ix["tgt_" + s.name + "_z"], col(p + "_target2")[k]);
+        t.set(ix["tgt_" + s.name + "_x"], task("_target", 0));
+        t.set(ix["tgt_" + s.name + "_y"], task("_target", 1));
+        t.set(ix["tgt_" + s.name + "_z"], task("_target", 2));
       }
       if (ix.count("ori_err_" + s.name)) {
         // Quaternion x, y, z, w after the position for poses, first for an orientation task.
         const std::string o = s.type == control::TaskType::kFrameOrientation ? "0" : "3";
         const int b = s.type == control::TaskType::kFrameOrientation ? 0 : 3;
-        auto v = [&](const std::string& w, int i) { return col(p + w + std::to_string(b + i))[k]; };
+        auto v = [&](const std::string& w, int i) { return task(w, b + i); };
         const Eigen::Quaterniond qt(v("_target", 3), v("_target", 0), v("_target", 1), v("_target", 2));
         const Eigen::Quaterniond qm(v("_measured", 3), v("_measured", 0), v("_measured", 1),
                                     v("_measured", 2));
         t.set(ix["ori_err_" + s.name], qt.normalized().angularDistance(qm.normalized()));
       }
-      if (ix.count("tgt_" + s.name + "_f")) t.set(ix["tgt_" + s.name + "_f"], col(p + "_target2")[k]);
+      if (ix.count("tgt_" + s.name + "_f")) t.set(ix["tgt_" + s.name + "_f"], task("_target", 2));
     }
     const Eigen::Quaterniond qb(col("base_qw")[k], col("base_qx")[k], col("base_qy")[k], col("base_qz")[k]);
     const Eigen::Vector3d vw =
@@ -523,14 +559,76 @@ scenario::Trace convert(const std::map<std::string, std::vector<double>>& r, con
   return t;
 }
 
+// The motors of a daemon config as (joint, bus, CAN id), sorted.
+using MotorKeys = std::vector<std::tuple<std::string, std::string, unsigned>>;
+MotorKeys daemon_motors(const YAML::Node& d) {
+  MotorKeys k;
+  for (const auto& m : d["motors"])
+    k.emplace_back(m["joint"].as<std::string>(), m["bus"].as<std::string>(), m["can_id"].as<unsigned>());
+  std::sort(k.begin(), k.end());
+  return k;
+}
+MotorKeys bus_file_motors(const fs::path& f) {
+  MotorKeys k;
+  const YAML::Node root = YAML::LoadFile(f.string());
+  for (const auto& b : root["buses"])
+    for (const auto& m : b["motors"])
+      k.emplace_back(m["joint"].as<std::string>(), b["interface"].as<std::string>(), m["id"].as<unsigned>());
+  std::sort(k.begin(), k.end());
+  return k;
+}
+
+// The ciid-sim bus layout (configs/hw/*vcan*.yaml) whose motors are exactly the daemon's (joint,
+// bus, CAN id): the drivers ciid-sim emulates are then the ones the daemon drives, each side from
+// its own reviewed file (a range that differs between the two shows up as a wrong torque).
+fs::path find_bus_layout(const YAML::Node& d, const fs::path& daemon_file) {
+  const MotorKeys want = daemon_motors(d);
+  const fs::path dir = data_root() / "configs" / "hw";
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.path().extension() == ".yaml" && e.path().filename().string().find("vcan") != std::string::npos)
+      files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  for (const fs::path& f : files) {
+    try {
+      if (bus_file_motors(f) == want) return f;
+    } catch (const YAML::Exception&) {
+      // not a bus layout
+    }
+  }
+  throw ConfigError(
+      daemon_file.string(), "motors",
+      "no bus layout in " + dir.string() +
+          " (*vcan*.yaml) has exactly these motors (joint, bus, can_id); pass --can-buses FILE");
+}
+
+// --can: the daemon config's CAN variant, next to the scenario's: NAME_vcan.yaml.
+fs::path can_daemon_template(const scenario::Scenario& sc, const std::string& given) {
+  if (!given.empty()) return fs::absolute(given);
+  const fs::path t = sc.daemon_template;
+  const fs::path v = t.parent_path() / (t.stem().string() + "_vcan.yaml");
+  if (!fs::exists(v))
+    throw ConfigError(
+        sc.file.string(), "daemon.file",
+        "--can needs the daemon config's CAN variant " + v.string() + " (or --can-daemon FILE)");
+  return v;
+}
+
 // Runs the scenario between the ciidd and ciid-sim processes (lockstep over DDS, a domain of their
-// own), records the daemon's trace with `ciid record` and streams the script's targets, each
-// stamped with its tick, to the daemon, which waits for them (lockstep.wait_for_targets).
-nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, bool quiet) {
+// own; with `can` the motors on vcan), records the daemon's trace with `ciid record` and streams
+// the script's targets, each stamped with its tick, to the daemon, which waits for them
+// (lockstep.wait_for_targets).
+nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, const Options& o) {
+  const bool quiet = o.quiet, can = o.can;
   if (sc.daemon_template.empty())
-    throw ConfigError(sc.file.string(), "daemon.file", "needed for --processes (a ciidd lockstep config)");
-  YAML::Node d = YAML::LoadFile(sc.daemon_template.string());
-  const fs::path base = sc.daemon_template.parent_path();
+    throw ConfigError(sc.file.string(), "daemon.file",
+                      "needed to run the processes (a ciidd lockstep config)");
+  const fs::path dtemplate = can ? can_daemon_template(sc, o.can_daemon) : sc.daemon_template;
+  YAML::Node d = YAML::LoadFile(dtemplate.string());
+  if (can && (!d["io"] || !d["io"]["mode"] || d["io"]["mode"].as<std::string>() != "can"))
+    throw ConfigError(dtemplate.string(), "io.mode", "--can needs a daemon config with io.mode can");
+  const fs::path base = dtemplate.parent_path();
   auto absol = [&](const std::string& rel) {
     return fs::path(rel).is_absolute() ? rel : fs::weakly_canonical(base / rel).string();
   };
@@ -549,16 +647,31 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   const fs::path dfile = out / "daemon.yaml";
   {
     std::ofstream f(dfile);
-    f << "# generated by ciid scenario from " << sc.daemon_template.string() << "\n" << YAML::Dump(d) << "\n";
+    f << "# generated by ciid scenario from " << dtemplate.string() << "\n" << YAML::Dump(d) << "\n";
+  }
+  // The scene: over CAN ciid-sim emulates the daemon's motor drivers and sends the base state
+  // (with its contacts) over DDS; the joints then do not go over DDS.
+  fs::path scene_file = fs::absolute(sc.scene_file);
+  fs::path buses;
+  if (can) {
+    buses = o.can_buses.empty() ? find_bus_layout(d, dtemplate) : fs::absolute(o.can_buses);
+    YAML::Node scene = YAML::LoadFile(scene_file.string());
+    scene["interfaces"]["can"]["config"] = buses.string();
+    scene["interfaces"]["can"]["poll_us"] = 100;
+    scene["interfaces"]["dds"]["base_state"] = true;
+    scene_file = fs::absolute(out / "scene_can.yaml");
+    std::ofstream f(scene_file);
+    f << "# generated by ciid scenario from " << sc.scene_file.string()
+      << " (motors on CAN: " << buses.string() << ")\n"
+      << YAML::Dump(scene) << "\n";
   }
   const fs::path rec = out / "daemon_trace.csv";
   fs::remove(rec);
   std::ostringstream dur;
   dur << sc.duration;
-  const pid_t sim =
-      spawn(sibling_exe("sim", "ciid-sim"),
-            {"--config", fs::absolute(sc.scene_file).string(), "--lockstep", "--lockstep-timeout", "120"},
-            out / "ciid-sim.log", domain);
+  const pid_t sim = spawn(sibling_exe("sim", "ciid-sim"),
+                          {"--config", scene_file.string(), "--lockstep", "--lockstep-timeout", "120"},
+                          out / "ciid-sim.log", domain);
   const pid_t daemon =
       spawn(sibling_exe("daemon", "ciidd"),
             {"--config", fs::absolute(dfile).string(), "--set", "dds.domain=" + std::to_string(domain)},
@@ -568,13 +681,15 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
       spawn(fs::read_symlink("/proc/self/exe", ec),
             {"record", "--duration", dur.str(), "--out", rec.string()}, out / "record.log", domain);
   if (!quiet)
-    std::cerr << "ciid scenario: ciid-sim, ciidd and ciid record running on DDS domain " << domain << "\n";
+    std::cerr << "ciid scenario: ciid-sim, ciidd and ciid record running on DDS domain " << domain
+              << (can ? ", the motors on CAN (" + buses.string() + ")" : std::string()) << "\n";
   const auto t0 = std::chrono::steady_clock::now();
   control::Controller c = control::Controller::from_yaml(sc.controller_file.string());
   // The script: this process is a lockstep participant too (the daemon waits for its targets).
   TraceFeed feed;
   feed.dt = c.settings().dt;
   ProcessExtras extra;
+  extra.sim_offset = can ? 2 : 1;
   extra.contact_slots =
       static_cast<int>(std::min<std::size_t>(c.make_command().modes.size(), msg::MAX_CONTACTS));
   std::string stream_error;
@@ -595,17 +710,62 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
       stream_error = e.what();
     }
   });
-  const int rc_rec = wait_child(record, std::chrono::seconds(60 + static_cast<long>(sc.duration * 100)));
+  // The recording ends the run; a daemon or simulator that exits first (a configuration it
+  // refused, no SocketCAN) ends it at once, with its own last words rather than a recorder timeout.
+  int rc_rec = -1, rc_d = -1, rc_s = -1;
+  bool d_done = false, s_done = false;
+  {
+    const auto end =
+        std::chrono::steady_clock::now() + std::chrono::seconds(60 + static_cast<long>(sc.duration * 100));
+    auto reaped = [](pid_t pid, int& rc) {
+      int st = 0;
+      if (waitpid(pid, &st, WNOHANG) != pid) return false;
+      rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+      return true;
+    };
+    for (;;) {
+      if (reaped(record, rc_rec)) break;
+      d_done = d_done || reaped(daemon, rc_d);
+      s_done = s_done || reaped(sim, rc_s);
+      if (d_done || s_done || std::chrono::steady_clock::now() > end) {
+        kill(record, SIGTERM);
+        rc_rec = wait_child(record, std::chrono::seconds(10));
+        if (rc_rec == 0) rc_rec = -1;  // cut short: not a complete recording
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  const bool early_d = d_done, early_s = s_done;
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   abort.store(true);
   feed.cv.notify_all();
   streamer.join();
   trace_sub.reset();  // before the participant; no more samples into feed
   part.reset();
-  kill(daemon, SIGTERM);
-  const int rc_d = wait_child(daemon, std::chrono::seconds(60));
-  kill(sim, SIGTERM);
-  const int rc_s = wait_child(sim, std::chrono::seconds(30));
+  if (!d_done) {
+    kill(daemon, SIGTERM);
+    rc_d = wait_child(daemon, std::chrono::seconds(60));
+  }
+  if (!s_done) {
+    kill(sim, SIGTERM);
+    rc_s = wait_child(sim, std::chrono::seconds(30));
+  }
+  auto last_line = [](const fs::path& log) {
+    std::ifstream in(log);
+    std::string l, last;
+    while (std::getline(in, l))
+      if (!l.empty()) last = l;
+    return last;
+  };
+  if (early_d)
+    throw ConfigError((out / "ciidd.log").string(), "",
+                      "ciidd exited (status " + std::to_string(rc_d) +
+                          ") before the run ended: " + last_line(out / "ciidd.log"));
+  if (early_s)
+    throw ConfigError((out / "ciid-sim.log").string(), "",
+                      "ciid-sim exited (status " + std::to_string(rc_s) +
+                          ") before the run ended: " + last_line(out / "ciid-sim.log"));
   if (rc_rec != 0)
     throw ConfigError(rec.string(), "",
                       "ciid record failed (exit " + std::to_string(rc_rec) + "), see record.log");
@@ -616,14 +776,25 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   }
   const scenario::Trace tr = convert(read_record_csv(rec), c, joints, sc.track_frame, extra);
   tr.write_csv(out / "trace.csv");
-  nlohmann::json s = scenario::summarize(sc, tr, "process lockstep (ciidd + ciid-sim)", true);
+  nlohmann::json s = scenario::summarize(
+      sc, tr, can ? "process lockstep over CAN (ciidd + ciid-sim)" : "process lockstep (ciidd + ciid-sim)",
+      true);
   s["wall_time_s"] = wall;
-  s["processes"] = {
-      {"dds_domain", domain}, {"ciidd_exit", rc_d}, {"ciid_sim_exit", rc_s}, {"record_exit", rc_rec}};
+  s["processes"] = {{"dds_domain", domain},
+                    {"ciidd_exit", rc_d},
+                    {"ciid_sim_exit", rc_s},
+                    {"record_exit", rc_rec},
+                    {"daemon_config", dtemplate.string()}};
+  if (can) s["processes"]["can_buses"] = buses.string();
   s["note"] =
-      "ciidd and ciid-sim as processes in lockstep over DDS; the script's targets sent on "
-      "rt/ciid/target_schedule, each for its tick; the trace is the daemon's (ciid record), the "
-      "simulator's contacts as ciid-sim published them with its state (RobotState.measured_*)";
+      can ? "ciidd and ciid-sim as processes in lockstep, the motors on SocketCAN (ciid-sim emulating "
+            "the MIT drivers), the base state over DDS; the script's targets sent on "
+            "rt/ciid/target_schedule, each for its tick; the trace is the daemon's (ciid record), the "
+            "simulator's contacts as ciid-sim sent them with the base state (BaseStateStamped.measured_*); "
+            "the daemon runs each tick on the state of the tick before (CAN replies), from tick 1"
+          : "ciidd and ciid-sim as processes in lockstep over DDS; the script's targets sent on "
+            "rt/ciid/target_schedule, each for its tick; the trace is the daemon's (ciid record), the "
+            "simulator's contacts as ciid-sim published them with its state (RobotState.measured_*)";
   return s;
 }
 
@@ -635,12 +806,15 @@ void run(const Options& o) {
   std::vector<std::string> sets = o.sets;
   if (o.duration) sets.push_back("duration=" + std::to_string(*o.duration));
   const scenario::Scenario sc = scenario::load_scenario(file, sets, out);
-  if (o.processes) {
-    nlohmann::json summary = run_processes(sc, out, o.quiet);
+  // The product (ciidd + ciid-sim processes) unless asked for the in-process harness; they run in
+  // lockstep only, so --realtime is the harness's.
+  if (!o.in_process && !o.realtime) {
+    nlohmann::json summary = run_processes(sc, out, o);
     summary["outputs"] = {{"trace", (out / "trace.csv").string()},
                           {"daemon_trace", (out / "daemon_trace.csv").string()}};
     if (!o.no_plot) {
-      const int rc = run_plot_script(out / "trace.csv", out, sc.plot, sc.name + " (ciidd + ciid-sim)");
+      const int rc = run_plot_script(out / "trace.csv", out, sc.plot,
+                                     sc.name + (o.can ? " (ciidd + ciid-sim, CAN)" : " (ciidd + ciid-sim)"));
       summary["outputs"]["plots"] = rc == 0 ? out.string() : "plot failed";
     }
     std::ofstream(out / "summary.json") << summary.dump(2) << "\n";
@@ -674,9 +848,9 @@ void run(const Options& o) {
   }
   const char* kNote =
       "in-process: the controller library (ciid::control) and the simulator library (ciid::sim) in one "
-      "process, not the ciidd and ciid-sim processes (--processes runs those, for constant-target scenarios: "
-      "task targets over DDS are not tied to a lockstep tick, and ciid-sim publishes no contact forces)";
-  if (o.lockstep && !o.quiet) std::cerr << "ciid scenario: --lockstep ran " << kNote << "\n";
+      "process, not the ciidd and ciid-sim processes (run without --in-process/--realtime for those; they "
+      "run in lockstep only)";
+  if (o.realtime && !o.in_process && !o.quiet) std::cerr << "ciid scenario: --realtime ran " << kNote << "\n";
   h.trace().write_csv(out / "trace.csv");
   nlohmann::json summary = scenario::summarize(sc, h.trace(), mode);
   summary["wall_time_s"] = h.wall_time_s();
@@ -701,16 +875,35 @@ void add_scenario_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("scenario", "Run a closed-loop scenario (controller + simulator + targets)");
   cmd->add_option("name", o.name, "scenario name in configs/scenarios (or a scenario YAML file)")->required();
   auto* ls = cmd->add_flag("--lockstep", o.lockstep, "one simulator step per controller tick (default)");
-  cmd->add_flag("--realtime", o.realtime, "pace the ticks at the controller period (wall clock)")
-      ->excludes(ls);
+  auto* rt =
+      cmd->add_flag("--realtime", o.realtime,
+                    "in process, paced at the controller period (wall clock); the processes run in lockstep")
+          ->excludes(ls);
   cmd->add_option("--duration", o.duration, "run length in seconds (default: the scenario's)");
   cmd->add_option("--set", o.sets, "key=value: a scenario parameter, or a dotted key of the scenario file")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   cmd->add_option("--out", o.out, "output folder (default out/scenarios/NAME)");
-  cmd->add_flag("--processes", o.processes,
-                "run ciid-sim and ciidd as processes in lockstep (scenarios with constant targets and a "
-                "daemon config)");
+  auto* pr = cmd->add_flag("--processes", o.processes,
+                           "ciid-sim and ciidd as processes in lockstep over DDS (the default)");
+  auto* ip = cmd->add_flag("--in-process", o.in_process,
+                           "the controller and simulator libraries in this process instead of the processes")
+                 ->excludes(pr);
+  auto* cn =
+      cmd->add_flag("--can", o.can,
+                    "the processes with ciidd's motors on vcan0.. (ciid-sim emulating the drivers; needs "
+                    "vcan: scripts/run-can-tests.sh)")
+          ->excludes(ip);
+  cmd->add_option(
+         "--can-daemon", o.can_daemon,
+         "with --can: the ciidd config (io.mode can; default the scenario's daemon config NAME_vcan.yaml)")
+      ->needs(cn);
+  cmd->add_option(
+         "--can-buses", o.can_buses,
+         "with --can: ciid-sim's bus layout (default the configs/hw/*vcan*.yaml with the daemon's motors)")
+      ->needs(cn);
+  pr->excludes(rt);
+  cn->excludes(rt);
   cmd->add_flag("--no-plot", o.no_plot, "skip the PNG plots");
   cmd->add_flag("--quiet", o.quiet, "print nothing (the summary is in summary.json)");
   cmd->callback([] { run(o); });

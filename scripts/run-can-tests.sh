@@ -3,7 +3,8 @@
 #   1. directly, if they exist here (or can be created: root and a kernel with the vcan module);
 #   2. otherwise inside the QEMU guest of $CIID_SHARED_DIR/tools/vcan-vm (one boot for everything);
 #   3. otherwise it FAILS with an explanation. It never passes without having run the tests.
-# Usage: run-can-tests.sh [--shared-dir DIR] BINARY [ARGS...] [--and BINARY [ARGS...]]...
+# Usage: run-can-tests.sh [--shared-dir DIR] [--timeout S] BINARY [ARGS...] [--and BINARY [ARGS...]]...
+#   --timeout S: limit for everything run in the guest (default 800 s; the guest-side timeout).
 # CTest runs it as can_vm_suite; by hand, e.g.:
 #   scripts/run-can-tests.sh build/tests/hw/test_hw_vcan --gtest_filter='*Silenced*'
 #   scripts/run-can-tests.sh build/bench/hw/bench_hw --benchmark_filter=Vcan
@@ -12,14 +13,17 @@ nvcan=4
 self=$(realpath "$0")
 shared=${CIID_SHARED_DIR:-$(cd "$(dirname "$self")/../.." && pwd)/shared}
 inside=0
+timeout_s=800
 while [ $# -gt 0 ]; do
   case $1 in
     --shared-dir) shared=$2; shift 2 ;;
+    --timeout) timeout_s=$2; shift 2 ;;
     --inside) inside=1; shift ;;   # set by this script when it re-runs itself in the guest
     *) break ;;
   esac
 done
-[ $# -gt 0 ] || { echo "usage: $0 [--shared-dir DIR] BINARY [ARGS...] [--and BINARY [ARGS...]]..." >&2; exit 2; }
+[ $# -gt 0 ] || { echo "usage: $0 [--shared-dir DIR] [--timeout S] BINARY [ARGS...] [--and BINARY [ARGS...]]..." >&2; exit 2; }
+[[ $timeout_s =~ ^[0-9]+$ ]] || { echo "run-can-tests: --timeout wants whole seconds (got '$timeout_s')" >&2; exit 2; }
 
 fail() {
   echo "run-can-tests: FAIL: $*" >&2
@@ -78,13 +82,13 @@ runner=$shared/tools/vcan-vm/run-in-vcan-vm.sh
 command -v qemu-system-x86_64 >/dev/null || fail "no vcan here and qemu-system-x86_64 is not installed (scripts/install-deps.sh installs qemu-system-x86 and busybox-static)"
 echo "run-can-tests: no vcan on this kernel; booting the vcan-vm guest ($runner)"
 set +e
-"$runner" -n "$nvcan" -t 800 -- "$self" --inside --shared-dir "$shared" "$@"
+"$runner" -n "$nvcan" -t "$timeout_s" -- "$self" --inside --shared-dir "$shared" "$@"
 rc=$?
 set -e
 case $rc in
   0) ;;
   125) fail "the vcan-vm guest did not start (status 125; console tail above)" ;;
-  124) fail "the CAN tests timed out in the guest (status 124)" ;;
+  124) fail "the CAN tests timed out in the guest (status 124, after --timeout $timeout_s s)" ;;
   *) echo "run-can-tests: CAN tests failed (status $rc)" >&2 ;;
 esac
 exit $rc

@@ -94,7 +94,10 @@ DdsFrontend::DdsFrontend(const dynamics::Model& model, const DdsFrontendOptions&
     bp.topic = kLockstepBase;
   }
   d.state = std::make_unique<tr::Publisher<msg::RobotState>>(d.participant, sp);
-  if (d.floating && o.base_state)
+  // Without joints over DDS (motors on CAN) the base state is the only state topic: it carries the
+  // contacts and, in lockstep, the tick the daemon waits for, so a fixed base sends it too (the
+  // identity pose).
+  if ((d.floating || !o.joints) && o.base_state)
     d.base = std::make_unique<tr::Publisher<msg::BaseStateStamped>>(d.participant, bp);
   d.st.has_base(d.floating ? 1u : 0u);
   d.st.joints().n(static_cast<std::uint32_t>(joints_ ? nj : 0));
@@ -146,16 +149,22 @@ void DdsFrontend::publish(const Eigen::VectorXd& q, const Eigen::VectorXd& v, co
 
 void DdsFrontend::set_contacts(const Simulator& sim) noexcept {
   msg::RobotState& st = impl_->st;
+  msg::BaseStateStamped& bs = impl_->bs;
   const int n = std::min(sim.num_contacts(), static_cast<int>(msg::MAX_CONTACTS));
   // The impulses are of the last sub-step (h = dt / substeps), as the scenario harness reads them.
   const double h = sim.settings().dt / sim.settings().substeps;
   for (int i = 0; i < n; ++i) {
     const auto c = static_cast<std::size_t>(i);
     const Eigen::Vector3d f = sim.contact(i).frame * (sim.impulse(i) / h);
-    for (int k = 0; k < 3; ++k) st.measured_force()[c][static_cast<std::size_t>(k)] = f[k];
+    for (int k = 0; k < 3; ++k) {
+      st.measured_force()[c][static_cast<std::size_t>(k)] = f[k];
+      bs.measured_force()[c][static_cast<std::size_t>(k)] = f[k];  // the same over CAN (base state)
+    }
     st.measured_gap()[c] = sim.contact(i).gap;
+    bs.measured_gap()[c] = sim.contact(i).gap;
   }
   st.n_measured_contacts(static_cast<std::uint32_t>(n));
+  bs.n_measured_contacts(static_cast<std::uint32_t>(n));
 }
 
 bool DdsFrontend::command_torque(const Eigen::VectorXd& q, const Eigen::VectorXd& v, std::int64_t now_ns,

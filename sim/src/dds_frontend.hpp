@@ -1,7 +1,9 @@
 #pragma once
 // The DDS face of ciid-sim (io.mode dds of ciidd, daemon/src/dds/dds_io.cpp):
 //   out: rt/[ns/]ciid/state (RobotState)             joints (model order) + base, 1 kHz (joints on)
-//   out: rt/[ns/]ciid/base_state (BaseStateStamped)  floating base only, as an estimator gives it
+//   out: rt/[ns/]ciid/base_state (BaseStateStamped)  as an estimator gives it, with the measured
+//        contacts; a floating base, or any robot whose joints are not on DDS (motors on CAN: then
+//        it is the only state topic, the lockstep tick included; a fixed base as the identity)
 //   in:  rt/[ns/]ciid/command (MotorCommand)         τ = kp (q_des − q) + kd (v_des − v) + τ_ff
 // A command older than `command_timeout` gives zero torque, as a real driver's CAN timeout does.
 // Construction is configure time (throws ConfigError); everything else is real-time safe.
@@ -24,7 +26,7 @@ struct DdsFrontendOptions {
   std::string profile_file;      // empty: the transport's built-in SHM + 127.0.0.1 profile
   std::string ns;                // topic namespace
   bool joints = true;            // publish joint state and take motor commands (false: CAN does that)
-  bool base_state = true;        // publish rt/ciid/base_state (floating base only)
+  bool base_state = true;        // publish rt/ciid/base_state (floating base, or joints off)
   double command_timeout = 0.1;  // s
   bool lockstep = false;
 };
@@ -38,7 +40,8 @@ class DdsFrontend {
   void publish(const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& tau,
                std::int64_t now_ns, std::uint64_t tick = 0) noexcept;
   // The contacts of the simulator's last sub-step go out with the next publish() (RobotState
-  // measured_*: world force = impulse / sub-step, gap), the first MAX_CONTACTS. RT-safe.
+  // and BaseStateStamped measured_*: world force = impulse / sub-step, gap), the first MAX_CONTACTS.
+  // RT-safe.
   void set_contacts(const Simulator& sim) noexcept;
   // Lockstep: waits (futex, bounded) until the latest command is the one for `tick`; false when
   // CLOCK_MONOTONIC passes deadline_ns or stop is set first.

@@ -657,3 +657,88 @@ TEST(DdsIo, TraceCarriesTheSimulatorsMeasuredContacts) {
   ASSERT_TRUE(eventually([&] { return trace_sub.pop(t); }));
   EXPECT_EQ(t.measured_force_valid()[0], 0);
 }
+
+// io.mode can in lockstep: the simulator's contacts come with the base state
+// (BaseStateStamped.measured_*), and CanDdsIo traces them with the base it hands to the tick (the
+// one read at the tick before, aligned with the CAN joint state): the trace of tick k carries the
+// base and the contacts of the base-state sample of tick k - 1, one simulator instant.
+TEST(DdsIo, CanModeTracesTheContactsThatCameWithTheBaseItUses) {
+  const std::string ns = "ciid_can_measured_test_" + std::to_string(getpid());
+  tr::Participant sim = fake_participant(ns);
+  tr::PublisherOptions bp;
+  bp.topic = tr::TopicSpec{"ciid/base_state", tr::QosClass::diagnostics};
+  tr::Publisher<msg::BaseStateStamped> base_pub(sim, bp);
+  tr::SubscriberOptions<msg::MotorCommand> co;
+  co.topic = kLockCommand;
+  tr::Subscriber<msg::MotorCommand> cmd_sub(sim, co);
+  tr::SubscriberOptions<msg::Trace> to;
+  to.limits.joints = kN;
+  to.queue = true;
+  tr::Subscriber<msg::Trace> trace_sub(sim, to);
+  struct Motors final : RobotIo {
+    void read(std::int64_t now, RobotState& s) noexcept override {
+      for (std::size_t i = 0; i < s.q.size(); ++i) s.replied[i] = 1;
+      s.stamp_ns = now;
+    }
+    void write(std::span<const JointCommand>, bool, Mode) noexcept override {}
+  };
+  auto dds = std::make_unique<DdsIo>(options(ns, true, false));
+  DdsIo& d = *dds;
+  CanDdsIo io(std::make_unique<Motors>(), std::move(dds));
+  ASSERT_TRUE(d.wait_for_peers(1, std::chrono::milliseconds(10'000)));
+  ASSERT_TRUE(base_pub.wait_for_matched(1, 10s));
+  ASSERT_TRUE(trace_sub.wait_for_matched(1, 10s));
+  // Base-state sample of tick k: height 0.3 + k, contacts k + 1 (force z = 10 k + c, gap -k mm).
+  auto sample = [](std::uint64_t k) {
+    msg::BaseStateStamped b{};
+    b.header().stamp_ns(tr::monotonic_ns());
+    b.header().seq(k + 1);
+    b.tick(k);
+    b.base().position()[2] = 0.3 + static_cast<double>(k);
+    b.base().orientation()[3] = 1.0;
+    b.n_measured_contacts(static_cast<std::uint32_t>(k + 1));
+    for (std::size_t c = 0; c <= k; ++c) {
+      b.measured_force()[c] = {0.5, -0.5, 10.0 * static_cast<double>(k) + static_cast<double>(c)};
+      b.measured_gap()[c] = -1e-3 * static_cast<double>(k);
+    }
+    return b;
+  };
+  std::atomic<bool> stop{false};
+  RobotState s;
+  s.resize(kN);
+  std::vector<JointCommand> cmd(kN);
+  TraceInput ti;
+  ti.state = &s;
+  ti.command = cmd;
+  ti.lockstep = true;
+  std::vector<msg::Trace> traces;
+  for (std::uint64_t k = 0; k < 3; ++k) {
+    ASSERT_TRUE(base_pub.write(sample(k)));
+    const auto now = static_cast<std::int64_t>(tr::monotonic_ns());
+    ASSERT_TRUE(d.wait_for_tick(k, now + 5'000'000'000, stop)) << "tick " << k;
+    io.read(kLockstepEpochNs + static_cast<std::int64_t>(k) * 1'000'000, s);
+    ti.tick = k;
+    ti.now_ns = kLockstepEpochNs + static_cast<std::int64_t>(k) * 1'000'000;
+    io.trace(ti);
+    io.write(cmd, false, Mode::kConfigured);
+    msg::Trace t;
+    ASSERT_TRUE(eventually([&] { return trace_sub.pop(t); })) << "tick " << k;
+    traces.push_back(t);
+  }
+  // Tick 0: no base yet (no frames went out before it), so no contacts either.
+  EXPECT_EQ(traces[0].measured_force_valid()[0], 0);
+  for (std::uint64_t k = 1; k < 3; ++k) {
+    SCOPED_TRACE(k);
+    const msg::Trace& t = traces[k];
+    const std::uint64_t from = k - 1;  // the base-state sample this tick ran on
+    EXPECT_EQ(t.base().position()[2], 0.3 + static_cast<double>(from));
+    for (std::size_t c = 0; c < msg::MAX_CONTACTS; ++c) {
+      const bool used = c <= from;
+      ASSERT_EQ(t.measured_force_valid()[c], used ? 1 : 0) << "contact " << c;
+      if (!used) continue;
+      EXPECT_EQ(t.measured_force()[c][2], 10.0 * static_cast<double>(from) + static_cast<double>(c));
+      EXPECT_EQ(t.measured_force()[c][0], 0.5);
+      EXPECT_EQ(t.measured_gap()[c], -1e-3 * static_cast<double>(from));
+    }
+  }
+}

@@ -29,10 +29,9 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
   target_compile_definitions(test_integration_lockstep_can PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              CIID_SHARED_DIR="${CIID_SHARED_DIR}" ${CIID_INTEGRATION_PATHS})
   add_dependencies(test_integration_lockstep_can ciidd ciid-sim ciid)
-  # Not in CTest yet: this 10 s + 2 s version has not had a clean run in the guest (one 10 s run lost
-  # its base state at tick 1460, most likely a lockstep wait past the old 1 s timeout on the loaded
-  # host; a tick costs ~30 ms there, ~6 min per 10 s run). The 200-tick version passed (identical runs).
-  # To register once it passes:
-  #   add_test(NAME integration_can_vm_suite COMMAND scripts/run-can-tests.sh --shared-dir ...
-  #            $<TARGET_FILE:test_integration_lockstep_can>), TIMEOUT 900, RUN_SERIAL, LABELS can
+  # ~6-7 min in the guest (a tick costs ~30 ms there): alone on the CPUs, as the other VM suites.
+  add_test(NAME integration_can_vm_suite
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/run-can-tests.sh --shared-dir ${CIID_SHARED_DIR}
+                   $<TARGET_FILE:test_integration_lockstep_can>)
+  set_tests_properties(integration_can_vm_suite PROPERTIES TIMEOUT 1000 RUN_SERIAL TRUE LABELS "can")
 endif()

@@ -19,6 +19,20 @@
 using namespace std::chrono_literals;
 using namespace ciid::test::lockstep;
 
+namespace {
+// The guest's /tmp is gone after the run: a failure prints what each process said last.
+void print_log_tails(const Pair& p) {
+  for (const char* name : {"ciidd.log", "sim.log", "record.log"}) {
+    std::istringstream in(ciid::test::read_file(p.dir + "/" + name));
+    std::vector<std::string> lines;
+    for (std::string l; std::getline(in, l);) lines.push_back(l);
+    std::printf("---- %s/%s (last 40 of %zu lines)\n", p.dir.c_str(), name, lines.size());
+    for (std::size_t i = lines.size() > 40 ? lines.size() - 40 : 0; i < lines.size(); ++i)
+      std::printf("%s\n", lines[i].c_str());
+  }
+}
+}  // namespace
+
 TEST(LockstepCan, Go2StandsTenSecondsOverVcanAndTwoRunsGiveTheSameTrace) {
   const double z0 = standing_height();
   const int domain = 180 + static_cast<int>(getpid() % 20);
@@ -34,11 +48,16 @@ TEST(LockstepCan, Go2StandsTenSecondsOverVcanAndTwoRunsGiveTheSameTrace) {
   std::printf("lockstep over vcan: 10 s + 2 s runs in %.1f s of wall time\n", wall);
   const Csv ta = read_csv(a.csv), tb = read_csv(b.csv);
   check_run(a, ta, 1);
-  ASSERT_EQ(tb.rows.size(), 2000u) << ciid::test::read_file(b.dir + "/record.log");
-  Csv prefix = ta;
-  prefix.rows.resize(std::min(prefix.rows.size(), tb.rows.size()));
-  expect_same_trace(prefix, tb);
-  if (!::testing::Test::HasFailure()) {
+  EXPECT_EQ(tb.rows.size(), 2000u) << ciid::test::read_file(b.dir + "/record.log");
+  if (tb.rows.size() == 2000u) {
+    Csv prefix = ta;
+    prefix.rows.resize(std::min(prefix.rows.size(), tb.rows.size()));
+    expect_same_trace(prefix, tb);
+  }
+  if (::testing::Test::HasFailure()) {
+    print_log_tails(a);
+    print_log_tails(b);
+  } else {
     std::filesystem::remove_all(a.dir);
     std::filesystem::remove_all(b.dir);
   }

@@ -6,14 +6,14 @@ ciid_add_test(NAME test_scenario_sanding SOURCES sanding_test.cpp LIBS ciid::sce
 ciid_add_test(NAME test_scenario_jumping SOURCES jumping_test.cpp LIBS ciid::scenario TIMEOUT 300)
 # The command end to end: exit 0 and its files on a passing run, 1 when a bound is missed.
 add_test(NAME ciid_scenario_cli_passes
-         COMMAND ciid scenario panda_free_space --duration 1 --no-plot --quiet
+         COMMAND ciid scenario panda_free_space --in-process --duration 1 --no-plot --quiet
                  --out ${CMAKE_CURRENT_BINARY_DIR}/cli_free_space)
 add_test(NAME ciid_scenario_cli_missed_bound_exits_1
-         COMMAND ciid scenario panda_free_space --duration 1 --no-plot --quiet --set metrics.path_max.max=1e-9
+         COMMAND ciid scenario panda_free_space --in-process --duration 1 --no-plot --quiet --set metrics.path_max.max=1e-9
                  --out ${CMAKE_CURRENT_BINARY_DIR}/cli_free_space_miss)
 set_tests_properties(ciid_scenario_cli_missed_bound_exits_1 PROPERTIES WILL_FAIL TRUE)
 add_test(NAME ciid_scenario_cli_bad_key_exits_2
-         COMMAND ciid scenario panda_free_space --no-plot --set nosuchkey=1 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_bad)
+         COMMAND ciid scenario panda_free_space --in-process --no-plot --set nosuchkey=1 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_bad)
 set_tests_properties(ciid_scenario_cli_bad_key_exits_2 PROPERTIES PASS_REGULAR_EXPRESSION "nosuchkey")
 ciid_add_test(NAME test_scenario_push SOURCES push_test.cpp LIBS ciid::scenario TIMEOUT 300)
 # ciidd + ciid-sim as processes in lockstep (go2_standing_push: constant targets), twice: within
@@ -21,3 +21,16 @@ ciid_add_test(NAME test_scenario_push SOURCES push_test.cpp LIBS ciid::scenario 
 ciid_add_test(NAME test_scenario_processes SOURCES processes_test.cpp LIBS ciid::scenario TIMEOUT 300 RESOURCE_LOCK dds_pid_domain)
 target_compile_definitions(test_scenario_processes PRIVATE CIID_CLI_PATH="$<TARGET_FILE:ciid>")
 add_dependencies(test_scenario_processes ciid ciidd ciid-sim)
+# The same processes with ciidd's motors on vcan (`ciid scenario NAME --can`: franka_sanding and
+# go2_jumping at full length): needs vcan0..3, so one CTest entry through scripts/run-can-tests.sh
+# (the QEMU guest on this host), alone on the CPUs.
+add_executable(test_scenario_can scenario_can_test.cpp)
+target_link_libraries(test_scenario_can PRIVATE ciid::scenario ciid::test_common GTest::gtest GTest::gtest_main
+                                                ciid::options)
+target_compile_definitions(test_scenario_can PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           CIID_SHARED_DIR="${CIID_SHARED_DIR}" CIID_CLI_PATH="$<TARGET_FILE:ciid>")
+add_dependencies(test_scenario_can ciid ciidd ciid-sim)
+add_test(NAME scenario_can_vm_suite
+         COMMAND ${PROJECT_SOURCE_DIR}/scripts/run-can-tests.sh --shared-dir ${CIID_SHARED_DIR}
+                 $<TARGET_FILE:test_scenario_can>)
+set_tests_properties(scenario_can_vm_suite PROPERTIES TIMEOUT 1000 RUN_SERIAL TRUE LABELS "can")

@@ -21,6 +21,8 @@ ciid_add_test(NAME test_sim_mujoco_crosscheck SOURCES mujoco_crosscheck_test.cpp
 ciid_add_test(NAME test_sim_frontend_dds SOURCES frontend_dds_test.cpp LIBS ciid_sim_rt ALLOC_COUNTER TIMEOUT 120 RESOURCE_LOCK dds_pid_domain)
 target_compile_definitions(test_sim_frontend_dds PRIVATE CIID_SIM_EXE="$<TARGET_FILE:ciid-sim>")
 add_dependencies(test_sim_frontend_dds ciid-sim)
+# The simulator's contacts on the base-state topic too (what ciidd over CAN traces), in process.
+ciid_add_test(NAME test_sim_frontend_base_contacts SOURCES frontend_base_contacts_test.cpp LIBS ciid_sim_rt TIMEOUT 120)
 # DDS stream faults: a peer subscriber and ciidd's core end to end against the real-time loop.
 ciid_add_test(NAME test_sim_fault_dds SOURCES fault_dds_test.cpp LIBS ciid_sim_rt ciid::daemon TIMEOUT 180 RESOURCE_LOCK dds_pid_domain)
 # Real-time mode with the motor drivers on vcan, and the CAN fault injection (sim level, against

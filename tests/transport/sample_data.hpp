@@ -45,7 +45,12 @@ inline void fill(msg::RobotState& s, std::uint64_t seq, std::uint32_t joints = 1
 }
 inline void fill(msg::BaseStateStamped& s, std::uint64_t seq) {
   fill_header(s.header(), seq);
+  s.tick(seq + 7);
   fill_base(s.base(), seq);
+  s.n_measured_contacts(4);
+  for (std::size_t c = 0; c < msg::MAX_CONTACTS; ++c)
+    fill_array(s.measured_force()[c], seq, 700 + 10 * static_cast<int>(c));
+  fill_array(s.measured_gap(), seq, 800);
 }
 inline void fill(msg::MotorCommand& s, std::uint64_t seq, std::uint32_t joints = 12) {
   fill_header(s.header(), seq);

@@ -76,6 +76,34 @@ TEST(Validate, RobotStateFaults) {
   EXPECT_EQ(tr::validate(s, l), Reject::out_of_range);
 }
 
+// The measured contacts a base-state source sends with the base (ciid-sim over CAN): bounded count,
+// finite values in the used entries, the rest ignored.
+TEST(Validate, BaseStateStampedContacts) {
+  const tr::Limits l;
+  msg::BaseStateStamped b;
+  auto fresh = [&] { ciid::test::fill(b, 4); };
+  fresh();
+  EXPECT_EQ(tr::validate(b, l), Reject::none);
+  b.n_measured_contacts(msg::MAX_CONTACTS + 1);
+  EXPECT_EQ(tr::validate(b, l), Reject::bad_size);
+  fresh();
+  b.n_measured_contacts(msg::MAX_CONTACTS);
+  EXPECT_EQ(tr::validate(b, l), Reject::none);
+  fresh();
+  b.measured_force()[3][2] = kNaN;  // entry 3 of 4 used
+  EXPECT_EQ(tr::validate(b, l), Reject::non_finite);
+  fresh();
+  b.measured_gap()[0] = kInf;
+  EXPECT_EQ(tr::validate(b, l), Reject::non_finite);
+  fresh();
+  b.measured_force()[4][0] = kNaN;  // beyond n: unused, ignored
+  b.measured_gap()[15] = kNaN;
+  EXPECT_EQ(tr::validate(b, l), Reject::none);
+  fresh();
+  b.base().orientation()[3] *= 1.1;  // the base is still checked
+  EXPECT_EQ(tr::validate(b, l), Reject::out_of_range);
+}
+
 TEST(Validate, MotorCommandGainsAndTorques) {
   tr::Limits l;
   l.max_kp = 200;

@@ -82,7 +82,13 @@ Reject validate(const msg::RobotState& s, const Limits& l) noexcept {
   return s.has_base() ? check_base(s.base(), l) : Reject::none;
 }
 
-Reject validate(const msg::BaseStateStamped& s, const Limits& l) noexcept { return check_base(s.base(), l); }
+Reject validate(const msg::BaseStateStamped& s, const Limits& l) noexcept {
+  const std::uint32_t n = s.n_measured_contacts();
+  if (n > msg::MAX_CONTACTS) return Reject::bad_size;
+  for (std::uint32_t c = 0; c < n; ++c)
+    if (!finite(s.measured_force()[c], 3) || !std::isfinite(s.measured_gap()[c])) return Reject::non_finite;
+  return check_base(s.base(), l);
+}
 
 Reject validate(const msg::MotorCommand& s, const Limits& l) noexcept {
   const std::uint32_t n = s.n();

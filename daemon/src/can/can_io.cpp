@@ -9,8 +9,12 @@
 namespace ciid::daemon {
 
 namespace {
-// Lockstep: longest wait for the replies of the previous tick (wall clock); see read().
-constexpr std::int64_t kLockstepReplyWaitNs = 20'000'000;
+// Lockstep: longest wait for the replies of the previous tick (wall clock); see read(). Long while
+// every motor answers (a stalled QEMU guest on a loaded host delayed a reply past 20 ms: that
+// tick ran on a stale joint state and the run was no longer repeatable); short once one did not
+// (a silent motor, e.g. an injected fault, then costs 20 ms a tick, not seconds).
+constexpr std::int64_t kLockstepReplyWaitNs = 2'000'000'000;
+constexpr std::int64_t kLockstepSilentReplyWaitNs = 20'000'000;
 
 hw::Clock::time_point at(std::int64_t ns) noexcept {
   return hw::Clock::time_point(std::chrono::duration_cast<hw::Clock::duration>(std::chrono::nanoseconds(ns)));
@@ -85,8 +89,9 @@ void CanIo::read(std::int64_t now_ns, RobotState& s) noexcept {
   // Lockstep: the simulator answered these frames before it stepped, so they are normally queued
   // already; a loaded kernel may still be delivering them, and a reply taken one tick late would
   // make the run depend on timing. Wait longer (returns as soon as every motor answered).
+  const std::int64_t lockstep_wait = all_replied_ ? kLockstepReplyWaitNs : kLockstepSilentReplyWaitNs;
   sys_->collect_replies(
-      at(now_ns_ + (lockstep_ ? std::max(reply_timeout_ns_, kLockstepReplyWaitNs) : reply_timeout_ns_)));
+      at(now_ns_ + (lockstep_ ? std::max(reply_timeout_ns_, lockstep_wait) : reply_timeout_ns_)));
   bool all = true;
   for (std::size_t i = 0; i < index_.size(); ++i) {
     const hw::JointState& st = sys_->state(index_[i]);
@@ -100,6 +105,7 @@ void CanIo::read(std::int64_t now_ns, RobotState& s) noexcept {
   }
   // Joint state from CAN is as old as this tick when every motor answered.
   if (all) s.stamp_ns = now_ns;
+  all_replied_ = all;
   s.bus_off = false;
   s.bus_error_passive = false;
   for (std::size_t b = 0; b < sys_->bus_count(); ++b) {

@@ -231,9 +231,7 @@ struct DdsIo::Impl {
   std::atomic<std::uint64_t> late{0}, dropped{0}, wait_timeouts{0};
   std::atomic<std::size_t> high_water{0};
   // Measured contacts of the latest state (RobotState.measured_*), for the trace.
-  std::uint32_t n_measured = 0;
-  double measured_force[kMaxContacts][3] = {};
-  double measured_gap[kMaxContacts] = {};
+  MeasuredContacts measured;
 
   // Loop thread. Moves the schedule samples that arrived into the queue; "now" (0) means `tick`.
   void drain_schedule(std::uint64_t now_tick) noexcept {
@@ -336,6 +334,15 @@ void copy_base(const msg::BaseState& b, RobotState& s) noexcept {
   }
   for (std::size_t k = 0; k < 4; ++k) s.base_q[3 + k] = b.orientation()[k];
 }
+// RobotState or BaseStateStamped: both carry the measured contacts the same way.
+template <class Sample>
+void copy_measured(const Sample& m, MeasuredContacts& out) noexcept {
+  out.n = std::min<std::uint32_t>(m.n_measured_contacts(), static_cast<std::uint32_t>(kMaxContacts));
+  for (std::size_t c = 0; c < out.n; ++c) {
+    for (std::size_t k = 0; k < 3; ++k) out.force[c][k] = m.measured_force()[c][k];
+    out.gap[c] = m.measured_gap()[c];
+  }
+}
 }  // namespace
 
 void DdsIo::read(std::int64_t now_ns, RobotState& s) noexcept {
@@ -361,13 +368,9 @@ void DdsIo::read(std::int64_t now_ns, RobotState& s) noexcept {
     s.stamp_ns = d.opt.lockstep ? now_ns : static_cast<std::int64_t>(m.header().stamp_ns());
     s.base_valid = m.has_base() == 1;
     if (s.base_valid) copy_base(m.base(), s);
-    d.n_measured = std::min<std::uint32_t>(m.n_measured_contacts(), static_cast<std::uint32_t>(kMaxContacts));
-    for (std::size_t c = 0; c < d.n_measured; ++c) {
-      for (std::size_t k = 0; k < 3; ++k) d.measured_force[c][k] = m.measured_force()[c][k];
-      d.measured_gap[c] = m.measured_gap()[c];
-    }
+    copy_measured(m, d.measured);
   } else {
-    d.n_measured = 0;  // no state this tick: nothing measured to claim
+    d.measured.n = 0;  // no state this tick: nothing measured to claim
   }
   std::fill(s.replied.begin(), s.replied.end(), static_cast<std::uint8_t>(fresh ? 1 : 0));
   s.bus_off = false;
@@ -380,13 +383,20 @@ void DdsIo::read_base(std::int64_t now_ns, RobotState& s) noexcept {
   if (d.opt.lockstep) {
     if (std::exchange(d.lockstep_fresh, false)) {
       copy_base(d.base->latest().base(), s);
+      copy_measured(d.base->latest(), d.measured);
       s.base_valid = true;
     } else {
       s.base_valid = false;  // no base for this tick: the controller must not run on an old one
+      d.measured.n = 0;
     }
     return;
   }
-  if (d.base->update()) copy_base(d.base->latest().base(), s);
+  if (d.base->update()) {
+    copy_base(d.base->latest().base(), s);
+    copy_measured(d.base->latest(), d.measured);
+  } else {
+    d.measured.n = 0;  // measured with an earlier base sample, already traced
+  }
   // An estimator that stopped publishing gives no base: the controller then fails (→ damp).
   const auto age =
       static_cast<std::int64_t>(tr::monotonic_ns()) - static_cast<std::int64_t>(d.base->last_accept_ns());
@@ -478,10 +488,10 @@ void DdsIo::trace(const TraceInput& t) noexcept {
   }
   for (std::size_t k = 0; k < 4; ++k) m.base().orientation()[k] = s.base_q[3 + k];
   for (std::size_t c = 0; c < kMaxContacts; ++c) {
-    const bool valid = c < d.n_measured;
+    const bool valid = c < d.measured.n;
     m.measured_force_valid()[c] = valid ? 1 : 0;
-    for (std::size_t k = 0; k < 3; ++k) m.measured_force()[c][k] = valid ? d.measured_force[c][k] : 0.0;
-    m.measured_gap()[c] = valid ? d.measured_gap[c] : 0.0;
+    for (std::size_t k = 0; k < 3; ++k) m.measured_force()[c][k] = valid ? d.measured.force[c][k] : 0.0;
+    m.measured_gap()[c] = valid ? d.measured.gap[c] : 0.0;
   }
   m.mode(mode_code(t.mode));
   m.tick_duration_us(us(t.tick_duration_ns));
@@ -592,6 +602,7 @@ std::uint64_t DdsIo::targets_late() const noexcept { return impl_->late.load(std
 std::uint64_t DdsIo::target_wait_timeouts() const noexcept {
   return impl_->wait_timeouts.load(std::memory_order_relaxed);
 }
+MeasuredContacts& DdsIo::measured_contacts() noexcept { return impl_->measured; }
 std::size_t DdsIo::target_queue_high_water() const noexcept {
   return impl_->high_water.load(std::memory_order_relaxed);
 }

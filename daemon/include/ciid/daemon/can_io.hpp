@@ -49,6 +49,7 @@ class CanIo final : public RobotIo {
   std::uint64_t enable_failures_ = 0;
   bool motors_on_ = false;  // enter-motor-mode sent and not yet undone
   bool lockstep_ = false;
+  bool all_replied_ = false;  // every motor answered at the last read (lockstep: how long to wait)
   std::int64_t enable_timeout_ns_ = 0;
 };
 

@@ -49,6 +49,14 @@ struct DdsIoOptions {
 
 DdsIoOptions dds_io_options(const DaemonConfig& c);
 
+// Contacts measured with the latest state (RobotState or BaseStateStamped measured_*: a simulator,
+// or force sensors): world force N, gap m; the first n entries are used. Traced with the tick.
+struct MeasuredContacts {
+  std::uint32_t n = 0;
+  std::array<std::array<double, 3>, kMaxContacts> force{};
+  std::array<double, kMaxContacts> gap{};
+};
+
 // Snapshot for the diagnostics topic, assembled by the non-real-time supervisor.
 struct DiagnosticsInput {
   std::uint64_t ticks = 0, overruns = 0, lockstep_timeouts = 0;
@@ -73,8 +81,12 @@ class DdsIo final : public RobotIo, public LockstepSync {
   bool wait_for_tick(std::uint64_t tick, std::int64_t deadline_ns,
                      const std::atomic<bool>& stop) noexcept override;
 
-  // can mode: only the base part of read() (CanIo reads the joints). RT-safe.
+  // can mode: only the base part of read() (CanIo reads the joints), with its measured contacts.
+  // RT-safe.
   void read_base(std::int64_t now_ns, RobotState& state) noexcept;
+  // The contacts trace() writes for this tick: read() fills them; CanDdsIo swaps in the ones that
+  // came with the base it hands to the tick. RT-safe (loop thread).
+  MeasuredContacts& measured_contacts() noexcept;
 
   // Supervisor thread only (one publisher thread per topic).
   void publish_diagnostics(const DiagnosticsInput& d) noexcept;
@@ -122,6 +134,9 @@ class CanDdsIo final : public RobotIo {
     std::swap(held_.q, s.base_q);
     std::swap(held_.v, s.base_v);
     std::swap(held_.valid, s.base_valid);
+    // The contacts came with that base (the step into its state): traced with it, same instant.
+    std::swap(held_.contacts, dds_->measured_contacts());
+    if (!s.base_valid) dds_->measured_contacts().n = 0;
   }
   // CAN first: in lockstep the DDS command is the marker after which the simulator steps.
   void write(std::span<const JointCommand> c, bool enable, Mode mode) noexcept override {
@@ -140,7 +155,8 @@ class CanDdsIo final : public RobotIo {
     std::array<double, 7> q{0, 0, 0, 0, 0, 0, 1};
     std::array<double, 6> v{};
     bool valid = false;
-  } held_;  // the base read at the previous tick (see above)
+    MeasuredContacts contacts;
+  } held_;  // the base read at the previous tick, and its measured contacts (see above)
 };
 
 }  // namespace ciid::daemon
