@@ -639,6 +639,10 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   d["lockstep"]["wait_for_targets"] = true;
   d["targets"]["queue"] = 64;
   d["lockstep"]["activate_at_tick"] = 0;
+  // After the recording the daemon is stopped (SIGTERM: damping, then motors off, in lockstep
+  // with the simulator); 50 ms of damping is enough there and keeps the stop within
+  // shutdown.timeout_s on a slow machine (the QEMU guest takes ~60 ms a tick).
+  d["safety"]["damping_time_s"] = 0.05;
   // 220..231: clear of the integration tests' 100..219 (DDS domain ids end at 232).
   const int domain = 220 + static_cast<int>(getpid() % 12);
   d["dds"]["domain"] = domain;
@@ -712,11 +716,13 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   });
   // The recording ends the run; a daemon or simulator that exits first (a configuration it
   // refused, no SocketCAN) ends it at once, with its own last words rather than a recorder timeout.
+  // The bound only keeps a stuck run from hanging: 0.1 s of wall time per tick (0.4 s over CAN:
+  // the QEMU guest, ~60 ms a tick, slower when the host is busy).
   int rc_rec = -1, rc_d = -1, rc_s = -1;
   bool d_done = false, s_done = false;
   {
-    const auto end =
-        std::chrono::steady_clock::now() + std::chrono::seconds(60 + static_cast<long>(sc.duration * 100));
+    const auto end = std::chrono::steady_clock::now() +
+                     std::chrono::seconds(60 + static_cast<long>(sc.duration * (can ? 400 : 100)));
     auto reaped = [](pid_t pid, int& rc) {
       int st = 0;
       if (waitpid(pid, &st, WNOHANG) != pid) return false;

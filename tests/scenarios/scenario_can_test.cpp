@@ -4,12 +4,11 @@
 // over DDS (BaseStateStamped.measured_*), the script's targets as over DDS. Needs vcan: CTest runs
 // this binary through scripts/run-can-tests.sh (the QEMU guest on this host).
 //
-// What it checks, per scenario at its full duration: every bounded metric within its bound and
-// none unavailable (the force-versus-prediction metric needs the simulator's contacts, which over
-// CAN only the base state carries), the numbers that show the scenario happened (the pad pressed
-// 20 N while sliding, the Go2 left the ground on the controller's own mode choice and landed),
-// and the daemon's clean exit. On a failure the logs' tails are printed: the guest's /tmp is gone
-// after the run.
+// What it checks, per scenario (the jump at its full duration, the sanding shortened to 6.5 s): every bounded
+// metric within its bound and none unavailable (the force-versus-prediction metric needs the simulator's
+// contacts, which over CAN only the base state carries), the numbers that show the scenario happened (the pad
+// pressed 20 N while sliding, the Go2 left the ground on the controller's own mode choice and landed), and
+// the daemon's clean exit. On a failure the logs' tails are printed: the guest's /tmp is gone after the run.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -40,7 +39,7 @@ void print_logs(const fs::path& out) {
     std::printf("---- %s (tail)\n%s", f.c_str(), tail(f, 40).c_str());
 }
 
-int run(const std::string& scenario, const fs::path& out, const std::string& extra = "") {
+int run(const std::string& scenario, const fs::path& out, const std::string& extra) {
   const std::string cmd = std::string(CIID_CLI_PATH) + " scenario " + scenario +
                           " --can --no-plot --quiet --out " + out.string() + extra + " > " +
                           (out.string() + ".log") + " 2>&1";
@@ -49,10 +48,10 @@ int run(const std::string& scenario, const fs::path& out, const std::string& ext
 }
 
 // One run over CAN: exit 0, every bounded metric computed and within its bound.
-nlohmann::json run_checked(const std::string& scenario) {
+nlohmann::json run_checked(const std::string& scenario, const std::string& extra = "") {
   const fs::path out = fs::temp_directory_path() / ("ciid_scenario_can_" + scenario);
   fs::remove_all(out);
-  const int rc = run(scenario, out);
+  const int rc = run(scenario, out, extra);
   nlohmann::json s;
   if (fs::exists(out / "summary.json")) s = nlohmann::json::parse(std::ifstream(out / "summary.json"));
   EXPECT_EQ(rc, 0) << "see the logs below";
@@ -82,11 +81,13 @@ nlohmann::json run_checked(const std::string& scenario) {
 }
 
 TEST(ScenarioCan, FrankaSandingOverVcanWithinBoundsAndTheSimulatorsForceInTheTrace) {
-  const nlohmann::json s = run_checked("franka_sanding");
+  // 6.5 s instead of 8 (CI time: a tick costs ~60 ms in the guest): the script's last phase, the
+  // rest pressing, then lasts 0.55 s (from 5.95 s), 0.35 s of it in the stick metric (skip 0.2 s).
+  const nlohmann::json s = run_checked("franka_sanding", " --set duration=6.5");
   ASSERT_FALSE(s.is_null());
-  // 8 s; over CAN the daemon runs the controller from tick 1 and the last two ticks have no
-  // simulator step after them here.
-  EXPECT_EQ(s["ticks"].get<int>(), 7997);
+  // Over CAN the daemon runs the controller from tick 1 and the last two ticks have no simulator
+  // step after them here.
+  EXPECT_EQ(s["ticks"].get<int>(), 6497);
   const auto& m = s["metrics"];
   // The simulator's force came back over the base-state topic: tracked to within 1 N of the
   // 20 N target and of the controller's prediction.
