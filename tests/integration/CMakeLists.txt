@@ -16,7 +16,11 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
   target_compile_definitions(test_integration_realtime_dds PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              CIID_SHARED_DIR="${CIID_SHARED_DIR}" ${CIID_INTEGRATION_PATHS})
   add_dependencies(test_integration_realtime_dds ciidd ciid-sim ciid)
-  # Registered once the polish controller is on main (a QPCC tick takes ~5 ms without it).
+  # RUN_SERIAL: it measures the loop, so nothing else runs beside it; the lock as for every test
+  # that picks its DDS domain from the pid. 30 s of recording plus start-up and shutdown.
+  include(GoogleTest)
+  gtest_discover_tests(test_integration_realtime_dds DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE
+                       RESOURCE_LOCK dds_pid_domain)
 
   # The CAN data path (MIT encoding, reply lag) in one process on the host: no vcan needed.
   ciid_add_test(NAME test_integration_can_path SOURCES can_path_test.cpp LIBS ciid::daemon ciid::sim TIMEOUT 600)
