@@ -54,17 +54,6 @@ std::string status_line(const DaemonCore& core, const LoopRunner& loop) {
   return os.str();
 }
 
-std::vector<CommandLimits> command_limits(const DaemonConfig& c) {
-  std::vector<CommandLimits> v;
-  for (const auto& m : c.motors) v.push_back(m.command);
-  return v;
-}
-std::vector<JointLimit> joint_limits(const DaemonConfig& c) {
-  std::vector<JointLimit> v;
-  for (const auto& m : c.motors) v.push_back(m.joint_limit);
-  return v;
-}
-
 int run(const DaemonConfig& cfg) {
   // Before any thread exists, so every thread inherits the blocked mask and only wait() sees them.
   const ShutdownSignals signals;
@@ -123,9 +112,7 @@ int run(const DaemonConfig& cfg) {
       throw ciid::ConfigError(cfg.file.string(), "io.mode", "can: this build has no CAN drivers or no DDS");
 #endif
   }
-  CoreSettings cs{command_limits(cfg), joint_limits(cfg), cfg.safety.thresholds, cfg.safety.state_machine,
-                  cfg.lockstep.activate_at_tick};
-  DaemonCore core(std::move(cs), *io, *controller);
+  DaemonCore core(make_core_settings(cfg), *io, *controller);
   LoopSettings ls = cfg.loop;
   ls.lockstep_timeout_ns = cfg.lockstep.timeout_ns;
 #if CIID_DAEMON_HAVE_DDS

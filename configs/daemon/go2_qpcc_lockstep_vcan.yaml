@@ -64,9 +64,12 @@ safety:
   state_deadline_ms: 5
   solver_failure_ticks: 5
   joint_limit_margin: 0.05
-  target_timeout_ms: 200
+  # Off: the standing controller runs on its own targets and `ciid target` sends one latched
+  # sample, not a stream. A user streaming targets sets e.g. 200 (ms): no accepted target for
+  # that long while active/hold is the target_lost fault, whose reaction follows.
+  target_timeout_ms: 0
   reactions:
-    target_lost: hold       # or damp
+    target_lost: hold       # or damp (hold keeps the last target)
 systemd:
   notify: false
   status_period_s: 1.0

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/daemon/core.hpp"
 
 namespace ciid::daemon {
 
@@ -389,7 +390,9 @@ DaemonConfig parse_config(const YAML::Node& root, const std::filesystem::path& f
   if (t.solver_failure_ticks == 0)
     r.fail("safety.solver_failure_ticks", s["solver_failure_ticks"], "must be >= 1");
   t.joint_limit_margin = r.non_negative(s, "safety", "joint_limit_margin", 0.05);
-  t.target_timeout_ns = static_cast<std::int64_t>(r.positive(s, "safety", "target_timeout_ms", 200.0) * 1e6);
+  // 0 turns the target-lost fault off (a controller whose targets are latched, not streamed).
+  t.target_timeout_ns =
+      static_cast<std::int64_t>(r.non_negative(s, "safety", "target_timeout_ms", 200.0) * 1e6);
   auto& sm = c.safety.state_machine;
   const double ticks_per_s = c.rate_hz;
   sm.damping_ticks = static_cast<std::uint32_t>(std::llround(c.safety.damping_time_s * ticks_per_s));
@@ -485,13 +488,29 @@ std::string summarize(const DaemonConfig& c) {
      << "  safety: damping " << c.safety.damping_time_s << " s, motor silent "
      << c.safety.thresholds.motor_silent_ticks << " ticks, state deadline "
      << c.safety.thresholds.state_deadline_ns / 1e6 << " ms, solver failure "
-     << c.safety.thresholds.solver_failure_ticks << " ticks, target timeout "
-     << c.safety.thresholds.target_timeout_ns / 1e6 << " ms\n  reactions:";
+     << c.safety.thresholds.solver_failure_ticks << " ticks, target timeout ";
+  if (c.safety.thresholds.target_timeout_ns > 0)
+    os << c.safety.thresholds.target_timeout_ns / 1e6 << " ms";
+  else
+    os << "off";
+  os << "\n  reactions:";
   for (std::size_t i = 0; i < kFaultKindCount; ++i)
     os << " " << to_string(static_cast<FaultKind>(i)) << "="
        << to_string(c.safety.state_machine.policy.reaction[i]);
   os << "\n";
   return os.str();
+}
+
+CoreSettings make_core_settings(const DaemonConfig& c) {
+  CoreSettings s;
+  for (const auto& m : c.motors) {
+    s.command.push_back(m.command);
+    s.joints.push_back(m.joint_limit);
+  }
+  s.thresholds = c.safety.thresholds;
+  s.state_machine = c.safety.state_machine;
+  s.activate_at_tick = c.lockstep.activate_at_tick;
+  return s;
 }
 
 }  // namespace ciid::daemon

@@ -192,6 +192,13 @@ Scene load_scene(const std::filesystem::path& file, const std::vector<std::strin
     st.dt = get_double(simn, "dt", st.dt, f, "sim.");
     st.substeps = simn["substeps"] ? simn["substeps"].as<int>() : st.substeps;
     st.baumgarte = get_double(simn, "baumgarte", st.baumgarte, f, "sim.");
+    if (simn["joint_limits"]) {
+      try {
+        st.joint_limits = simn["joint_limits"].as<bool>();
+      } catch (const YAML::Exception&) {
+        throw ConfigError(f, "sim.joint_limits", "expected true or false");
+      }
+    }
     if (simn["solver"]) {
       const std::string s = simn["solver"].as<std::string>();
       if (s == "admm")

@@ -14,6 +14,23 @@ namespace {
 
 bool finite(const Eigen::VectorXd& x) { return x.allFinite(); }
 
+// A joint within this distance of a limit (rad or m), plus what it could travel in a sub-step,
+// gets its end-stop row: far from every limit (the usual case) the NCP is the contacts' alone.
+constexpr double kStopMargin = 0.02;
+
+// Revolute and prismatic joints whose URDF limits are finite (continuous joints have none).
+int count_stops(const dynamics::Model& m, bool enabled) {
+  int n = 0;
+  if (!enabled) return 0;
+  for (int b = 1; b < m.nbodies(); ++b) {
+    const dynamics::Joint& j = m.bodies[static_cast<std::size_t>(b)].joint;
+    if ((j.type == dynamics::JointType::Revolute || j.type == dynamics::JointType::Prismatic) &&
+        std::isfinite(m.lower_position_limit(j.idx_q)) && std::isfinite(m.upper_position_limit(j.idx_q)))
+      ++n;
+  }
+  return n;
+}
+
 // Cholesky written out (lower part, in place) so the factor lives in preallocated storage whatever
 // the model size: no Eigen decomposition object that might reallocate.
 bool cholesky_in_place(Eigen::MatrixXd& a) {
@@ -73,9 +90,10 @@ Simulator::Simulator(std::shared_ptr<const dynamics::Model> model, std::unique_p
       nj_(model_->nv - model_->joint_v_offset()),
       joff_(model_->joint_v_offset()),
       nc_max_(detector_ ? detector_->max_contacts() : 0),
+      nl_max_(count_stops(*model_, settings.joint_limits)),
       data_(*model_),
-      ws_(nc_max_),
-      result_(nc_max_) {
+      ws_(nc_max_ + nl_max_),
+      result_(nc_max_ + nl_max_) {
   const std::string src = model_->source_file;
   if (!(settings_.dt > 0.0) || !std::isfinite(settings_.dt)) throw ConfigError(src, "sim.dt", "must be > 0");
   if (settings_.substeps < 1) throw ConfigError(src, "sim.substeps", "must be >= 1");
@@ -102,12 +120,27 @@ Simulator::Simulator(std::shared_ptr<const dynamics::Model> model, std::unique_p
   rhs_ = vfree_ = vnext_ = minv_diag_ = unit_ = Eigen::VectorXd::Zero(nv_);
   qnext_ = Eigen::VectorXd::Zero(nq_);
   J6_ = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, nv_);
-  Jc_ = Eigen::MatrixXd::Zero(3 * nc_max_, nv_);
-  MinvJt_ = Eigen::MatrixXd::Zero(nv_, 3 * nc_max_);
-  G_ = Eigen::MatrixXd::Zero(3 * nc_max_, 3 * nc_max_);
-  g_ = Eigen::VectorXd::Zero(3 * nc_max_);
-  mu_ = Eigen::VectorXd::Zero(nc_max_);
+  const int rows = nc_max_ + nl_max_;
+  Jc_ = Eigen::MatrixXd::Zero(3 * rows, nv_);
+  MinvJt_ = Eigen::MatrixXd::Zero(nv_, 3 * rows);
+  G_ = Eigen::MatrixXd::Zero(3 * rows, 3 * rows);
+  g_ = Eigen::VectorXd::Zero(3 * rows);
+  mu_ = Eigen::VectorXd::Zero(rows);
   contacts_.resize(static_cast<std::size_t>(nc_max_));
+  if (nl_max_ > 0) {
+    for (int b = 1; b < model_->nbodies(); ++b) {
+      const dynamics::Joint& j = model_->bodies[static_cast<std::size_t>(b)].joint;
+      if ((j.type == dynamics::JointType::Revolute || j.type == dynamics::JointType::Prismatic) &&
+          std::isfinite(model_->lower_position_limit(j.idx_q)) &&
+          std::isfinite(model_->upper_position_limit(j.idx_q))) {
+        const double lo = model_->lower_position_limit(j.idx_q), hi = model_->upper_position_limit(j.idx_q);
+        if (!(lo <= hi))
+          throw ConfigError(src, "joint " + j.name, "lower position limit above the upper one");
+        stops_.push_back({j.idx_q, j.idx_v, lo, hi});
+      }
+    }
+    limits_.resize(stops_.size());
+  }
   W_ = Eigen::MatrixXd::Zero(nv_, nv_);
   lam_f_ = Eigen::VectorXd::Zero(nv_);
   for (int i = joff_; i < nv_; ++i) any_friction_ |= joints_.friction(i) > 0.0;
@@ -215,12 +248,23 @@ bool Simulator::substep(double h) noexcept {
     vfree_.noalias() += W_ * lam_f_;
   }
 
-  // Contacts.
+  // Contacts, then end stops: one NCP.
   const int nc = detector_ ? detector_->detect(m, data_, contacts_.data(), nc_max_) : 0;
-  const int n = 3 * nc;
   if (detector_ && detector_->dropped() > 0 && info_.status == StepStatus::kOk)
     info_.status = StepStatus::kTooManyContacts;
-  if (nc > 0) {
+  int nl = 0;
+  for (const Stop& s : stops_) {
+    const double q = q_(s.q_index);
+    const double reach = kStopMargin + h * (std::abs(v_(s.v_index)) + std::abs(vfree_(s.v_index)));
+    // The nearer limit only (lower <= upper): a joint cannot touch both.
+    const bool low = q - s.lower <= s.upper - q;
+    const double gap = low ? q - s.lower : s.upper - q;
+    if (gap < reach) limits_[static_cast<std::size_t>(nl++)] = {s.v_index, s.q_index, low ? 1 : -1, gap};
+  }
+  info_.num_limits = nl;
+  const int rows = nc + nl;
+  const int n = 3 * rows;
+  if (rows > 0) {
     for (int i = 0; i < nc; ++i) {
       const ContactPoint& c = contacts_[static_cast<std::size_t>(i)];
       dynamics::point_jacobian(m, data_, c.body, c.point, J6_);
@@ -228,20 +272,29 @@ bool Simulator::substep(double h) noexcept {
       info_.max_penetration = std::max(info_.max_penetration, -std::min(c.gap, 0.0));
       mu_(i) = c.mu;
     }
+    // An end stop: no tangential rows (μ = 0 keeps their impulses at zero), normal ±e_j.
+    for (int i = 0; i < nl; ++i) {
+      const LimitRow& l = limits_[static_cast<std::size_t>(i)];
+      auto r = Jc_.middleRows(3 * (nc + i), 3);
+      r.setZero();
+      r(2, l.v_index) = static_cast<double>(l.side);
+      mu_(nc + i) = 0.0;
+    }
     auto Jc = Jc_.topRows(n);
     auto MinvJt = MinvJt_.leftCols(n);
     MinvJt = Jc.transpose();
     cholesky_solve(L_, MinvJt);
     G_.topLeftCorner(n, n).noalias() = Jc * MinvJt;
     g_.head(n).noalias() = Jc * vfree_;
-    for (int i = 0; i < nc; ++i) {
-      const double gap = contacts_[static_cast<std::size_t>(i)].gap;
+    for (int i = 0; i < rows; ++i) {
+      const double gap =
+          i < nc ? contacts_[static_cast<std::size_t>(i)].gap : limits_[static_cast<std::size_t>(i - nc)].gap;
       g_(3 * i + 2) += (gap >= 0.0 ? gap : settings_.baumgarte * gap) / h;
     }
     forward::Settings st = settings_.solver;
-    st.warm_start = st.warm_start && result_.num_contacts == nc;
+    st.warm_start = st.warm_start && result_.num_contacts == rows;
     const forward::SolveStatus s =
-        forward::solve(st, G_.topLeftCorner(n, n), g_.head(n), mu_.head(nc), ws_, result_);
+        forward::solve(st, G_.topLeftCorner(n, n), g_.head(n), mu_.head(rows), ws_, result_);
     if (s == forward::SolveStatus::kMaxIterations) {
       if (info_.status == StepStatus::kOk) info_.status = StepStatus::kSolverNotConverged;
     } else if (s != forward::SolveStatus::kSolved) {

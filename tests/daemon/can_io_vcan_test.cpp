@@ -49,14 +49,8 @@ TEST(CanIoVcan, DrivesEmulatedMitMotors) {
 
   CanIo io(cfg);
   JointHoldController ctrl(std::vector<double>(3, 20.0), std::vector<double>(3, 1.0));
-  CoreSettings cs;
-  for (const auto& m : cfg.motors) {
-    cs.command.push_back(m.command);
-    cs.joints.push_back(m.joint_limit);
-  }
-  cs.thresholds = cfg.safety.thresholds;
+  CoreSettings cs = make_core_settings(cfg);
   cs.thresholds.state_deadline_ns = 1'000'000'000;  // the guest's timing is loose
-  cs.state_machine = cfg.safety.state_machine;
   DaemonCore core(cs, io, ctrl);
   auto tick = [&] {
     core.step(monotonic_now_ns());

@@ -126,6 +126,7 @@ TEST(DaemonConfig, EveryErrorNamesFileKeyAndReason) {
   expect_error(with("motors.0.reply_bytes=7"), "motors.0.reply_bytes", "6 (Katz firmware) or 8 (CubeMars)");
   expect_error(with("safety.motor_silent_ticks=0"), "safety.motor_silent_ticks", ">= 1");
   expect_error(with("safety.solver_failure_ticks=-1"), "safety.solver_failure_ticks", "out of range");
+  expect_error(with("safety.target_timeout_ms=-1"), "safety.target_timeout_ms", "must be >= 0");
   expect_error(with("safety.reactions.gremlins=fault"), "safety.reactions.gremlins", "unknown fault");
   expect_error(with("safety.reactions.bus_off=panic"), "safety.reactions.bus_off",
                "ignore, hold, damp, fault");
@@ -135,6 +136,23 @@ TEST(DaemonConfig, EveryErrorNamesFileKeyAndReason) {
   expect_error(with("robot.model=/nonexistent/robot.urdf"), "robot.model", "file not found");
   expect_error(tree("io: {mode: loopback}\n"), "motors", "non-empty list");
   expect_error(tree("- 1\n- 2\n"), "", "YAML mapping");
+}
+
+// 0 turns the target-lost fault off; the default is 200 ms; the shipped qpcc configs choose 0
+// explicitly (their targets are latched, not streamed).
+TEST(DaemonConfig, TargetTimeoutZeroIsOffAndTheShippedQpccConfigsChooseIt) {
+  EXPECT_EQ(parse_config(tree(kMinimal), "robot.yaml").safety.thresholds.target_timeout_ns, 200'000'000);
+  YAML::Node r = tree(kMinimal);
+  apply_override(r, "safety.target_timeout_ms=0");
+  const DaemonConfig off = parse_config(r, "robot.yaml");
+  EXPECT_EQ(off.safety.thresholds.target_timeout_ns, 0);
+  EXPECT_NE(summarize(off).find("target timeout off"), std::string::npos) << summarize(off);
+  for (const char* name :
+       {"daemon/go2_qpcc.yaml", "daemon/go2_qpcc_lockstep.yaml", "daemon/go2_qpcc_lockstep_vcan.yaml"}) {
+    const YAML::Node root = YAML::LoadFile(ciid::test::config_path(name).string());
+    ASSERT_TRUE(root["safety"]["target_timeout_ms"].IsDefined()) << name << ": the choice is explicit";
+    EXPECT_EQ(root["safety"]["target_timeout_ms"].as<double>(), 0.0) << name;
+  }
 }
 
 TEST(DaemonConfig, CanModeNeedsBusAndUniqueIds) {

@@ -73,6 +73,8 @@ TEST(TargetStream, OnlyWhileRequired) {
   EXPECT_FALSE(d.update(false, 10'000'000'000, 0));
   EXPECT_FALSE(d.update(true, 1'200'000'000, 1'000'000'000));
   EXPECT_TRUE(d.update(true, 1'200'000'001, 1'000'000'000));
+  TargetStreamDetector off(0);  // safety.target_timeout_ms: 0
+  EXPECT_FALSE(off.update(true, 10'000'000'000, 0));
 }
 
 namespace {

@@ -1,6 +1,7 @@
 // controller.type qpcc in the daemon's tick (DaemonCore::step, not the real-time thread), closed
 // over the Go2 of the simulator library in lockstep: sim state → tick → torques → sim step.
-// Standing for 2 s, no allocation in the tick, and solver failures reaching the fault monitor.
+// Standing for 2 s, no allocation in the tick, solver failures reaching the fault monitor, and a
+// lost target stream (safety.target_timeout_ms) held or damped as configured.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -81,20 +82,9 @@ struct SimIo final : RobotIo {
   }
 };
 
-CoreSettings core_settings(const DaemonConfig& c) {
-  CoreSettings s;
-  for (const auto& m : c.motors) {
-    s.command.push_back(m.command);
-    s.joints.push_back(m.joint_limit);
-  }
-  s.thresholds = c.safety.thresholds;
-  s.state_machine = c.safety.state_machine;
-  return s;
-}
-
 struct Rig {
-  DaemonConfig cfg = load_config(test::config_path("daemon/go2_qpcc.yaml"));
-  std::unique_ptr<QpccController> ctrl = QpccController::from_config(cfg);
+  DaemonConfig cfg;
+  std::unique_ptr<QpccController> ctrl;
   sim::Scene scene;
   std::unique_ptr<sim::Simulator> sim;
   std::unique_ptr<SimIo> io;
@@ -102,7 +92,10 @@ struct Rig {
   std::int64_t now = 0;
   double z_target = 0;
 
-  Rig() {
+  // overrides: --set key=value of the shipped go2_qpcc.yaml.
+  explicit Rig(const std::vector<std::string>& overrides = {})
+      : cfg(load_config(test::config_path("daemon/go2_qpcc.yaml"), overrides)),
+        ctrl(QpccController::from_config(cfg)) {
     // Start standing: the posture target of the controller, feet (r = 0.022) touching z = 0.
     const control::Controller& c = ctrl->controller();
     const dynamics::Model& m = c.model();
@@ -127,7 +120,7 @@ struct Rig {
       map.push_back(j);
     }
     io = std::make_unique<SimIo>(*sim, map);
-    core = std::make_unique<DaemonCore>(core_settings(cfg), *io, *ctrl);
+    core = std::make_unique<DaemonCore>(make_core_settings(cfg), *io, *ctrl);
   }
   bool tick() {
     const bool more = core->step(now);
@@ -410,6 +403,144 @@ TEST(DaemonQpcc, MissingBaseStateIsASolverFailureThatHoldsThenDamps) {
   EXPECT_LE(first_damping, static_cast<int>(n) + 1);
   EXPECT_GE(r.ctrl->failures(), n);
   for (const auto& c : r.core->last_command()) EXPECT_EQ(c.tau, 0.0);  // damping: no feed-forward
+}
+
+// Every command the filter let out is within the motor's limits and finite; the simulator too.
+void expect_sane(const Rig& r, int k) {
+  for (std::size_t i = 0; i < r.cfg.motors.size(); ++i) {
+    const JointCommand& c = r.core->last_command()[i];
+    const CommandLimits& l = r.cfg.motors[i].command;
+    ASSERT_TRUE(std::isfinite(c.q) && std::isfinite(c.dq) && std::isfinite(c.kp) && std::isfinite(c.kd) &&
+                std::isfinite(c.tau))
+        << "tick " << k << " motor " << i;
+    ASSERT_LE(std::abs(c.tau), l.tau_max) << "tick " << k << " motor " << i;
+    ASSERT_LE(c.kd, l.kd_max) << "tick " << k;
+    ASSERT_LE(c.kp, l.kp_max) << "tick " << k;
+  }
+  ASSERT_TRUE(r.sim->q().allFinite() && r.sim->v().allFinite()) << "tick " << k;
+}
+
+// A user streams base height targets (a 10 ms period, going down 0.30 → 0.28 m), then stops.
+// Returns the tick index of the last target sent and its height.
+void stream_then_stop(Rig& r, int ticks, double& z_last, int& last_tick) {
+  for (int k = 0; k < ticks; ++k) {
+    if (k % 10 == 0) {
+      z_last = 0.30 - 0.02 * static_cast<double>(k) / ticks;
+      r.io->send(one(base_target(z_last)));
+      last_tick = k;
+    }
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+    ASSERT_EQ(r.core->mode(), Mode::kActive) << "the stream is live: no fault, tick " << k;
+    ASSERT_NO_FATAL_FAILURE(expect_sane(r, k));
+  }
+}
+
+// The shipped qpcc configs turn the detector off (targets are latched there): 1.5 s without any
+// target stays active. The 2 s standing test above runs on the same config.
+TEST(DaemonQpccTargetLost, OffInTheShippedConfig) {
+  Rig r;
+  ASSERT_EQ(r.cfg.safety.thresholds.target_timeout_ns, 0);
+  ASSERT_NO_FATAL_FAILURE(r.activate());
+  for (int k = 0; k < 1500; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+  }
+  EXPECT_EQ(r.core->mode(), Mode::kActive);
+  EXPECT_EQ(r.core->diagnostics().occurrences[static_cast<std::size_t>(FaultKind::kTargetLost)], 0u);
+}
+
+// Reaction hold: on the first tick past the timeout the daemon holds; the controller keeps running
+// on the last accepted target (the robot stays at that height), targets sent in hold are
+// discarded, and once the stream is back a resume makes the daemon active again.
+TEST(DaemonQpccTargetLost, HoldKeepsTheLastTarget) {
+  Rig r({"safety.target_timeout_ms=50", "safety.reactions.target_lost=hold"});
+  const auto b = static_cast<std::size_t>(r.ctrl->controller().task_index("base"));
+  ASSERT_NO_FATAL_FAILURE(r.activate());
+  double z_last = 0;
+  int last = -1;
+  ASSERT_NO_FATAL_FAILURE(stream_then_stop(r, 600, z_last, last));
+  ASSERT_EQ(r.ctrl->targets()[b].position.z(), z_last);
+  // The last target arrived at tick `last`; ticks 600.. carry on without any.
+  int held_at = -1;
+  double max_err = 0;
+  for (int k = 600; k < 1600; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+    ASSERT_NO_FATAL_FAILURE(expect_sane(r, k));
+    if (held_at < 0 && r.core->mode() != Mode::kActive) held_at = k;
+    if (held_at >= 0) {
+      ASSERT_EQ(r.core->mode(), Mode::kHold) << k;
+      ASSERT_TRUE(r.ctrl->last_command().ok()) << "the controller runs in hold, tick " << k;
+      ASSERT_EQ(r.ctrl->targets()[b].position.z(), z_last) << k;
+      if (k >= held_at + 500) max_err = std::max(max_err, std::abs(r.sim->q()[2] - z_last));
+    }
+  }
+  // Documented: the first tick past the timeout, i.e. 51 ticks (of 1 ms) after the last target.
+  EXPECT_EQ(held_at, last + 51);
+  EXPECT_TRUE(r.core->monitor().current().has(FaultKind::kTargetLost)) << "the reason for the hold";
+  EXPECT_EQ(r.core->diagnostics().occurrences[static_cast<std::size_t>(FaultKind::kTargetLost)], 1u);
+  EXPECT_LT(max_err, 3e-3) << "the robot stays at the last target's height";
+  EXPECT_EQ(r.core->diagnostics().controller_failures, 0u);
+  EXPECT_EQ(r.core->diagnostics().filter.nonfinite, 0u);
+
+  // A resume while the stream is still lost is refused.
+  r.core->requests().post(Request::kResume);
+  ASSERT_NO_FATAL_FAILURE(r.sim_step());
+  r.tick();
+  EXPECT_EQ(r.core->mode(), Mode::kHold);
+  // The stream comes back: that sample is discarded (hold), the fault clears, resume is accepted,
+  // and the next sample moves the target.
+  r.io->send(one(base_target(0.26)));
+  ASSERT_NO_FATAL_FAILURE(r.sim_step());
+  r.tick();
+  EXPECT_EQ(r.ctrl->targets()[b].position.z(), z_last) << "a target from the hold is not applied";
+  EXPECT_FALSE(r.core->monitor().current().has(FaultKind::kTargetLost));
+  r.core->requests().post(Request::kResume);
+  ASSERT_NO_FATAL_FAILURE(r.sim_step());
+  r.tick();
+  ASSERT_EQ(r.core->mode(), Mode::kActive);
+  r.io->send(one(base_target(0.29)));
+  ASSERT_NO_FATAL_FAILURE(r.sim_step());
+  r.tick();
+  EXPECT_EQ(r.ctrl->targets()[b].position.z(), 0.29);
+  EXPECT_EQ(r.core->mode(), Mode::kActive);
+}
+
+// Reaction damp: on the first tick past the timeout the daemon damps (zero feed-forward, zero
+// stiffness, damping_kd) for safety.damping_time_s, then disables the motors.
+TEST(DaemonQpccTargetLost, DampDampsThenDisablesTheMotors) {
+  Rig r({"safety.target_timeout_ms=50", "safety.reactions.target_lost=damp", "safety.damping_time_s=0.5"});
+  ASSERT_NO_FATAL_FAILURE(r.activate());
+  double z_last = 0;
+  int last = -1;
+  ASSERT_NO_FATAL_FAILURE(stream_then_stop(r, 300, z_last, last));
+  int damping_at = -1, disabled_at = -1;
+  for (int k = 300; k < 1000; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+    ASSERT_NO_FATAL_FAILURE(expect_sane(r, k));
+    if (damping_at < 0 && r.core->mode() != Mode::kActive) damping_at = k;
+    if (damping_at < 0) continue;
+    ASSERT_EQ(r.core->mode(), Mode::kDamping) << k;
+    if (r.io->enabled) {
+      for (std::size_t i = 0; i < r.cfg.motors.size(); ++i) {
+        const JointCommand& c = r.core->last_command()[i];
+        ASSERT_EQ(c.tau, 0.0) << k;
+        ASSERT_EQ(c.kp, 0.0) << k;
+        ASSERT_EQ(c.kd, r.cfg.motors[i].command.damping_kd) << k;
+      }
+    } else if (disabled_at < 0) {
+      disabled_at = k;
+    }
+    if (disabled_at >= 0) {
+      ASSERT_FALSE(r.io->enabled) << "motors stay off, tick " << k;
+    }
+  }
+  EXPECT_EQ(damping_at, last + 51);
+  EXPECT_TRUE(r.core->diagnostics().cause.has(FaultKind::kTargetLost));
+  EXPECT_EQ(disabled_at, damping_at + 500) << "damping_time_s = 0.5";
+  EXPECT_GT(r.cfg.motors[0].command.damping_kd, 0.0);
 }
 
 }  // namespace

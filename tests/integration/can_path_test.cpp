@@ -137,17 +137,6 @@ struct CanLikeIo final : RobotIo {
   }
 };
 
-CoreSettings core_settings(const DaemonConfig& c) {
-  CoreSettings s;
-  for (const auto& m : c.motors) {
-    s.command.push_back(m.command);
-    s.joints.push_back(m.joint_limit);
-  }
-  s.thresholds = c.safety.thresholds;
-  s.state_machine = c.safety.state_machine;
-  return s;
-}
-
 struct Outcome {
   double min_z = 1e9, max_err_late = 0, max_tau_ratio = 0;
   int failures = 0, ticks = 0;
@@ -182,7 +171,7 @@ Outcome run(const Variant& var, int ticks) {
     map.push_back(j);
   }
   CanLikeIo io(*sim, motors, map, var);
-  DaemonCore core(core_settings(cfg), io, *ctrl);
+  DaemonCore core(make_core_settings(cfg), io, *ctrl);
   std::int64_t now = 0;
   Outcome r;
   for (int k = 0; k < ticks; ++k) {
@@ -239,14 +228,26 @@ TEST(CanPath, Go2StandsOnTheAlignedOneTickOldQuantizedState) {
   }
 }
 
-// The cause of the fall seen over CAN before the alignment, kept for diagnosis
-// (CIID_CAN_PATH_EXPERIMENT=1): a joint state one tick older than the base state.
-TEST(CanPath, Experiment) {
-  if (std::getenv("CIID_CAN_PATH_EXPERIMENT") == nullptr) GTEST_SKIP() << "set CIID_CAN_PATH_EXPERIMENT=1";
+// The cause of the fall seen over CAN before the alignment: a joint state one tick older than
+// the base state. Quantization alone changes nothing; the exact joint state one tick late makes
+// the Go2 sink (measured 0.30 -> 0.06 m, saturating torques). With the MIT quantization on top of
+// the lag it stood here (0.30 m within 7 mm, 1500 and 4000 ticks) where the same path over vcan
+// sank: reported, not asserted. Aligned, it stands (the previous test).
+TEST(CanPath, JointStateOneTickOlderThanTheBaseMakesTheGo2Sink) {
   const int n = ticks_from_env(1500);
-  report("exact, no lag", run({false, false, false}, n));
-  report("quantized, no lag", run({true, false, false}, n));
-  report("exact, joint lag", run({false, true, false}, n));
+  const Outcome exact = run({false, false, false}, n);
+  const Outcome quantized = run({true, false, false}, n);
+  const Outcome lag = run({false, true, false}, n);
+  report("exact, no lag", exact);
+  report("quantized, no lag", quantized);
+  report("exact, joint lag", lag);
   report("quantized, joint lag", run({true, true, false}, n));
-  report("quantized, joint+base lag", run({true, true, true}, n));
+  for (const Outcome* r : {&exact, &quantized}) {
+    EXPECT_GT(r->min_z, 0.295);
+    EXPECT_LT(r->max_err_late, 3e-3);
+    EXPECT_EQ(r->failures, 0);
+  }
+  EXPECT_NEAR(quantized.min_z, exact.min_z, 1e-3) << "quantization alone changes nothing";
+  EXPECT_LT(lag.min_z, 0.2) << "the lagged joint state makes it sink";
+  EXPECT_GT(lag.max_tau_ratio, 0.9) << "with saturated torques";
 }

@@ -20,10 +20,11 @@ using namespace std::chrono_literals;
 
 constexpr int kTicks = 10'000;  // 10 s at 1 kHz
 
-// Base height at which the Go2's feet (spheres r = 0.022 m) touch z = 0 in the controller's
-// posture target, so the run starts standing (the daemon activates at tick 0).
-inline double standing_height() {
-  const auto cfg = ciid::daemon::load_config(ciid::test::config_path("daemon/go2_qpcc.yaml"));
+// Base height at which the Go2's feet (spheres r = 0.022 m) touch z = 0 in the posture target of
+// the daemon config's QPCC controller, so the run starts standing (the daemon activates at once).
+inline double standing_height(
+    const std::filesystem::path& daemon_config = ciid::test::config_path("daemon/go2_qpcc.yaml")) {
+  const auto cfg = ciid::daemon::load_config(daemon_config);
   const auto ctrl = ciid::daemon::QpccController::from_config(cfg);
   const ciid::control::Controller& c = ctrl->controller();
   const ciid::dynamics::Model& m = c.model();

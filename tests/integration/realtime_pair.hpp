@@ -2,35 +2,19 @@
 // ciidd + ciid-sim in real time (wall-clock paced, no lockstep) for the real-time test and the
 // end-to-end benchmark (bench/e2e): the documented command lines, and the figures the daemon
 // prints in its final status line (ticks, overruns, wake-up latency, tick duration, state age).
-// No gtest here, so the benchmark can use it too.
+// Nothing here asserts (the benchmark uses it too); pair.hpp gives the standing height.
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include "ciid/daemon/config.hpp"
-#include "ciid/daemon/qpcc_controller.hpp"
-#include "ciid/dynamics/algorithms.hpp"
+#include "pair.hpp"  // lockstep::standing_height
 #include "process.hpp"
 
 namespace ciid::test::realtime {
 
 using namespace std::chrono_literals;
-
-// Base height at which the Go2's feet touch the ground in the controller's posture (see pair.hpp).
-inline double standing_height(const std::filesystem::path& daemon_config) {
-  const auto cfg = ciid::daemon::load_config(daemon_config);
-  const auto ctrl = ciid::daemon::QpccController::from_config(cfg);
-  const ciid::control::Controller& c = ctrl->controller();
-  const ciid::dynamics::Model& m = c.model();
-  Eigen::VectorXd q = ciid::dynamics::neutral_configuration(m);
-  q.tail(c.na()) = ctrl->targets()[static_cast<std::size_t>(c.task_index("posture"))].joints_q;
-  ciid::dynamics::Data d(m);
-  ciid::dynamics::forward_kinematics(m, d, q);
-  ciid::dynamics::update_frame_placements(m, d);
-  return 0.022 - d.oMf[static_cast<std::size_t>(ciid::dynamics::find_frame(m, "FL_foot"))].p.z();
-}
 
 // The daemon's final status line ("...; ticks N, overruns O (S slots); wake p50/p99/max a/b/c us;
 // tick p50/p99/max ...; state age p50/p99/max ..."), microseconds.
@@ -108,7 +92,7 @@ inline Pair start(const Options& o) {
   p.daemon = spawn(CIIDD_PATH, dargs, env, p.dir + "/ciidd.log");
   std::ostringstream z;
   z.precision(17);
-  z << standing_height(daemon_config);
+  z << lockstep::standing_height(daemon_config);
   std::vector<std::string> sargs{
       "--config",           scene.string(), "--set",
       "control.mode=zero",  "--set",        "robot.initial.position=[0, 0, " + z.str() + "]",

@@ -11,6 +11,7 @@
 #include <random>
 
 #include "alloc_counter.hpp"
+#include "ciid/dynamics/urdf.hpp"
 #include "ciid/sim/scene.hpp"
 #include "ciid/sim/simulator.hpp"
 #include "test_paths.hpp"
@@ -182,12 +183,14 @@ TEST(SimPhysics, PushGivesTheImpulseItCarries) {
 // Free-floating Go2 for 10 s with h = Δt / substeps: the worst relative drift of the spatial
 // momentum and of the energy.
 std::pair<double, double> go2_free_float_drift(int substeps) {
-  // No gravity, no ground, joints free (no PD, no damping): momentum and energy are exactly
-  // conserved by the continuous dynamics.
-  Scene sc = scene("go2_drop.yaml", {"sim.gravity=[0, 0, 0]", "control.mode=zero", "robot.joints.damping=0",
-                                     "robot.joints.armature=0", "sim.substeps=" + std::to_string(substeps),
-                                     "robot.initial.linear_velocity=[0.3, -0.2, 0.1]",
-                                     "robot.initial.angular_velocity=[0.5, 0.8, -0.4]"});
+  // No gravity, no ground, joints free (no PD, no damping, no end stops: an inelastic stop takes
+  // energy by design, SimEndStops tests them): momentum and energy are exactly conserved by the
+  // continuous dynamics.
+  Scene sc = scene(
+      "go2_drop.yaml",
+      {"sim.gravity=[0, 0, 0]", "control.mode=zero", "sim.joint_limits=false", "robot.joints.damping=0",
+       "robot.joints.armature=0", "sim.substeps=" + std::to_string(substeps),
+       "robot.initial.linear_velocity=[0.3, -0.2, 0.1]", "robot.initial.angular_velocity=[0.5, 0.8, -0.4]"});
   std::mt19937 rng(4);
   std::uniform_real_distribution<double> u(-2.0, 2.0);
   for (int i = 6; i < sc.model->nv; ++i) sc.v0(i) = u(rng);
@@ -301,21 +304,25 @@ TEST(SimPhysics, AdmmAndPgsAgreeOnTheContactProblemsOfRealSteps) {
   EXPECT_GT(compared, 50);
 }
 
-// Why a Panda PD re-hold after a 0.7 s fall can fail (tests/sim/frontend_dds_test.cpp once did):
+// A Panda PD re-hold after a 0.7 s fall (tests/sim/frontend_dds_test.cpp once failed at it):
 // with the sanding table, the pad lands on the table 0.14 s into the fall and the arm folds over
-// it; the sim has no joint end stops, so joint 6 turns to ~4.4 rad (URDF upper limit 3.75) and
-// joint 4 to ~-3.8 (lower limit -3.07). From there the PD's way back presses the pad into the table:
-// it sticks under a normal force of a few hundred N, a true static equilibrium, not a solver fault.
-// Without the table the same fall and re-hold ends within g(q)/kp of the target.
-double rehold_after_fall(const std::vector<std::string>& overrides, double* pad_force, double* q6,
+// it. Without end stops joint 6 turned to ~4.4 rad (URDF upper limit 3.75) and joint 4 to ~-3.8
+// (lower limit -3.07); from there the PD's way back pressed the pad into the table: it stuck under
+// a normal force of a few hundred N, a true static equilibrium, not a solver fault. With the end
+// stops the joints stay within their limits and the re-hold ends within g(q)/kp of the target,
+// as it does without the table.
+double rehold_after_fall(const std::vector<std::string>& overrides, double* pad_force, double* q6_max,
                          double* speed) {
   Scene sc = scene("panda_rest.yaml", overrides);
   auto sim = ciid::sim::make_simulator(sc);
   ciid::sim::PdHold off = sc.pd;
   off.enabled = false;
   sim->set_pd_hold(off);
-  for (int k = 0; k < 700; ++k) EXPECT_NE(sim->step(), StepStatus::kFailed);
-  *q6 = sim->q()(5);
+  *q6_max = -1e9;
+  for (int k = 0; k < 700; ++k) {
+    EXPECT_NE(sim->step(), StepStatus::kFailed);
+    *q6_max = std::max(*q6_max, sim->q()(5));
+  }
   sim->set_pd_hold(sc.pd);
   for (int k = 0; k < 1500; ++k) EXPECT_NE(sim->step(), StepStatus::kFailed);
   *pad_force = sum_normal_impulse(*sim) / sc.settings.dt;
@@ -323,17 +330,155 @@ double rehold_after_fall(const std::vector<std::string>& overrides, double* pad_
   return (sim->q() - sc.q0).lpNorm<Eigen::Infinity>();
 }
 
-TEST(SimPhysics, PandaFallenOntoTheTableIsWedgedByItsPadFreeFallReholds) {
+TEST(SimPhysics, PandaFallenOntoTheTableReholdsWithEndStopsAndIsWedgedWithout) {
+  constexpr double kQ6Upper = 3.7525;  // panda_joint6's URDF upper limit
   double force = 0.0, q6 = 0.0, speed = 0.0;
-  const double on_table = rehold_after_fall({}, &force, &q6, &speed);
-  EXPECT_GT(q6, 3.7525 + 0.3) << "joint 6 went past its end stop (not modelled)";
-  EXPECT_GT(on_table, 1.0);
+  const double stops = rehold_after_fall({}, &force, &q6, &speed);
+  EXPECT_LE(q6, kQ6Upper + 1e-6) << "joint 6 stays within its end stop";
+  EXPECT_LT(stops, 0.08) << "back at the target, within g(q)/kp";
+  EXPECT_EQ(force, 0.0) << "the pad is off the table";
+  const double wedged = rehold_after_fall({"sim.joint_limits=false"}, &force, &q6, &speed);
+  EXPECT_GT(q6, kQ6Upper + 0.3) << "joint 6 went past where its stop would be";
+  EXPECT_GT(wedged, 1.0);
   EXPECT_GT(force, 100.0) << "the PD presses the pad into the table";
   EXPECT_LT(speed, 1e-6) << "and it stays there: a static equilibrium";
   const double free =
       rehold_after_fall({"environment_file=../environments/flat_ground.yaml"}, &force, &q6, &speed);
   EXPECT_LT(free, 0.08);
   EXPECT_EQ(force, 0.0);
+}
+
+// One link on a vertical hinge (axis z, gravity along −z: no gravity torque), limits ±0.5 rad,
+// I = m l² + Izz = 1·0.5² + 0.01 = 0.26 kg m² about the axis. No damping, no friction.
+std::unique_ptr<Simulator> hinge(bool joint_limits) {
+  const char* urdf = R"(<?xml version="1.0"?>
+<robot name="hinge">
+  <link name="base"/>
+  <link name="arm">
+    <inertial><origin xyz="0.5 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  <joint name="hinge" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-0.5" upper="0.5" effort="100" velocity="50"/>
+  </joint>
+</robot>)";
+  auto model = std::make_shared<const ciid::dynamics::Model>(ciid::dynamics::load_urdf_string(urdf));
+  ciid::sim::SimSettings st;
+  st.joint_limits = joint_limits;
+  st.solver.abs_tol = 1e-13;
+  st.solver.rel_tol = 1e-13;
+  return std::make_unique<Simulator>(model, nullptr, ciid::sim::JointProperties{}, st);
+}
+
+TEST(SimEndStops, HingeSwungIntoItsLimitStopsThereInelasticallyAndHoldsAStaticTorque) {
+  constexpr double kI = 0.26, kH = 1e-3, kLimit = 0.5;
+  auto sim = hinge(true);
+  ASSERT_EQ(sim->max_limits(), 1);
+  Eigen::VectorXd q(1), v(1), tau(1);
+  q << 0.0;
+  v << 2.0;  // reaches the limit after 0.25 s
+  sim->set_state(q, v);
+  const double e0 = sim->kinetic_energy();
+  EXPECT_NEAR(e0, 0.5 * kI * 4.0, 1e-12);
+  int hit = -1;
+  for (int k = 0; k < 400; ++k) {
+    ASSERT_EQ(sim->step(), StepStatus::kOk) << k;
+    const double e = sim->kinetic_energy();
+    ASSERT_LE(e, e0 + 1e-12) << "energy created at step " << k;
+    ASSERT_LE(sim->q()(0), kLimit + 1e-12) << "through the stop at step " << k;
+    if (hit >= 0) {
+      // The step after the one that closed the gap: inelastic, no bounce, at rest on the stop.
+      ASSERT_NEAR(sim->q()(0), kLimit, 1e-12) << k;
+      ASSERT_NEAR(sim->v()(0), 0.0, 1e-10) << k;
+    } else {
+      ASSERT_NEAR(sim->v()(0), 2.0, 1e-12) << "free rotation until the stop, step " << k;
+    }
+    if (hit < 0 && sim->q()(0) >= kLimit - 1e-12) hit = k;
+  }
+  EXPECT_EQ(hit, 249) << "q = 2 rad/s · t reaches 0.5 exactly at t = 0.25 s (the 250th step)";
+  // The impact took all the kinetic energy: 0.52 J.
+  EXPECT_LT(sim->kinetic_energy(), 1e-18);
+
+  // A torque into the stop: it stays, and the stop's impulse per step is exactly τ h.
+  tau << 3.0;
+  sim->set_torque(tau);
+  for (int k = 0; k < 200; ++k) {
+    ASSERT_EQ(sim->step(), StepStatus::kOk);
+    ASSERT_NEAR(sim->q()(0), kLimit, 1e-12);
+    ASSERT_EQ(sim->num_limits(), 1);
+    EXPECT_EQ(sim->limit(0).side, -1) << "the upper limit";
+    ASSERT_NEAR(sim->limit_impulse(0), 3.0 * kH, 1e-10);  // to the solver's tolerance
+  }
+  // A torque away from it: the stop never pulls (impulse 0), the hinge accelerates at τ/I.
+  tau << -3.0;
+  sim->set_torque(tau);
+  for (int k = 1; k <= 20; ++k) {
+    ASSERT_EQ(sim->step(), StepStatus::kOk);
+    for (int i = 0; i < sim->num_limits(); ++i) EXPECT_NEAR(sim->limit_impulse(i), 0.0, 1e-13);
+    EXPECT_NEAR(sim->v()(0), -3.0 / kI * kH * k, 1e-10);
+  }
+  EXPECT_LT(sim->q()(0), kLimit);
+
+  // Without end stops (sim.joint_limits: false) the same swing passes the limit.
+  auto free = hinge(false);
+  EXPECT_EQ(free->max_limits(), 0);
+  free->set_state((Eigen::VectorXd(1) << 0.0).finished(), (Eigen::VectorXd(1) << 2.0).finished());
+  for (int k = 0; k < 400; ++k) ASSERT_EQ(free->step(), StepStatus::kOk);
+  EXPECT_NEAR(free->q()(0), 0.8, 1e-9);
+}
+
+// The Go2 dropped with its motors off (zero torque, go2_drop.yaml): the legs fold under the
+// body until the joints reach their stops, solved together with the feet's contacts. Every
+// joint stays within its URDF limits; without the stops some pass them. The total energy never
+// grows by more than the scheme's own error and ends far below the start.
+TEST(SimEndStops, Go2DroppedWithMotorsOffFoldsOntoItsStopsNotThroughThem) {
+  double worst_excess[2] = {0, 0};
+  for (const bool stops : {true, false}) {
+    const Scene sc = scene("go2_drop.yaml", {"control.mode=zero",
+                                             std::string("sim.joint_limits=") + (stops ? "true" : "false")});
+    auto sim = ciid::sim::make_simulator(sc);
+    const ciid::dynamics::Model& m = sim->model();
+    const double e0 = sim->energy();
+    double e_max = e0;
+    int with_stops = 0;
+    for (int k = 0; k < 1500; ++k) {
+      ASSERT_NE(sim->step(), StepStatus::kFailed) << k;
+      ASSERT_TRUE(sim->q().allFinite() && sim->v().allFinite());
+      for (int j = 7; j < m.nq; ++j) {
+        const double over =
+            std::max(m.lower_position_limit(j) - sim->q()(j), sim->q()(j) - m.upper_position_limit(j));
+        worst_excess[stops ? 0 : 1] = std::max(worst_excess[stops ? 0 : 1], over);
+      }
+      with_stops += sim->num_limits() > 0 && sim->limit_impulse(0) > 0;
+      e_max = std::max(e_max, sim->energy());
+    }
+    if (stops) {
+      std::printf(
+          "Go2 drop, motors off: %d steps pressing a stop, worst excess %.3g rad, energy %.3f -> %.3f J\n",
+          with_stops, worst_excess[0], e0, sim->energy());
+      EXPECT_GT(with_stops, 100) << "the legs do reach their stops";
+      EXPECT_LT(worst_excess[0], 1e-6);
+      EXPECT_LT(e_max, e0 + 0.05);
+      EXPECT_LT(sim->energy(), e0 - 1.0);
+      // Lying on its stops: steps with end-stop rows allocate nothing either.
+      std::size_t allocs = 0;
+      int pressing = 0;
+      {
+        ciid::test::AllocationScope scope;
+        Eigen::internal::set_is_malloc_allowed(false);
+        for (int k = 0; k < 200; ++k) {
+          sim->step();
+          pressing += sim->num_limits() > 0;
+        }
+        Eigen::internal::set_is_malloc_allowed(true);
+        allocs = scope.count();
+      }
+      EXPECT_EQ(allocs, 0u);
+      EXPECT_EQ(pressing, 200);
+    }
+  }
+  EXPECT_GT(worst_excess[1], 0.1) << "without stops the joints pass their limits";
 }
 
 TEST(SimPhysics, StepDoesNotAllocate) {

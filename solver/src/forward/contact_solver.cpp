@@ -279,7 +279,8 @@ Result::Result(int max_contacts)
 Eigen::Vector3d project_cone(const Eigen::Vector3d& v, double mu) noexcept {
   const double t = std::hypot(v.x(), v.y());
   const double nn = v.z();
-  if (t <= mu * nn) return v;                         // inside K_μ
+  // Inside K_μ (nn >= 0: with μ = 0 and no tangential part, t <= μ nn also held for nn < 0).
+  if (t <= mu * nn && nn >= 0.0) return v;
   if (mu * t <= -nn) return Eigen::Vector3d::Zero();  // inside the polar cone
   const double a = (mu * t + nn) / (1.0 + mu * mu);   // onto the boundary ray
   if (!(t > kTiny)) return {0.0, 0.0, std::max(0.0, nn)};

@@ -320,6 +320,35 @@ TEST(ContactSolver, ConeProjectionIsTheEuclideanProjection) {
   }
 }
 
+// μ = 0 (a frictionless contact, or the simulator's joint end stops): K_0 is the ray n >= 0, so a
+// purely normal vector pointing away from it projects to zero, not to itself.
+TEST(ContactSolver, FrictionlessConeIsTheNormalRay) {
+  using ciid::forward::project_cone;
+  EXPECT_EQ(project_cone({0.0, 0.0, -2.0}, 0.0), Eigen::Vector3d::Zero());
+  EXPECT_EQ(project_cone({0.0, 0.0, 2.0}, 0.0), Eigen::Vector3d(0.0, 0.0, 2.0));
+  EXPECT_EQ(project_cone({1.0, -1.0, 2.0}, 0.0), Eigen::Vector3d(0.0, 0.0, 2.0));
+  EXPECT_EQ(project_cone({1.0, -1.0, -2.0}, 0.0), Eigen::Vector3d::Zero());
+}
+
+// A frictionless contact row without tangential directions (G's tangential rows zero), the form
+// of an end stop: an open gap that the free motion does not close needs no impulse; one that it
+// would overshoot gets exactly the impulse that lands on it.
+TEST_P(BothMethods, FrictionlessRowWithoutTangentsIsASignoriniCondition) {
+  Workspace ws(1);
+  Result r(1);
+  const Settings s = settings_for(GetParam());
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(3, 3);
+  G(2, 2) = 1.0 / 0.26;
+  const Eigen::VectorXd mu = Eigen::VectorXd::Zero(1);
+  // g_N = −2 (approaching) + 22 (gap / h): the step stays short of the stop.
+  ASSERT_EQ(solve(s, G, Eigen::Vector3d(0, 0, 20.0), mu, ws, r), SolveStatus::kSolved);
+  EXPECT_EQ(r.lambda.head<3>(), Eigen::Vector3d::Zero());
+  // g_N = −2 with no gap left: the impulse stops the joint, λ = 2 · 0.26.
+  ASSERT_EQ(solve(s, G, Eigen::Vector3d(0, 0, -2.0), mu, ws, r), SolveStatus::kSolved);
+  EXPECT_NEAR(r.lambda(2), 0.52, 1e-9);
+  EXPECT_EQ(r.lambda.head<2>(), Eigen::Vector2d::Zero());
+}
+
 TEST_P(BothMethods, SolveDoesNotAllocate) {
   std::mt19937 rng(5);
   std::vector<RandomProblem> problems;

@@ -121,4 +121,9 @@ DaemonConfig load_config(const std::filesystem::path& file, const std::vector<st
 // One line per setting, for `ciidd --check` and the start-up log.
 std::string summarize(const DaemonConfig& c);
 
+struct CoreSettings;  // ciid/daemon/core.hpp
+// The tick's settings from a configuration (per-motor command and joint limits, fault thresholds,
+// state machine, lockstep.activate_at_tick): what ciidd runs with, for tests that build the tick.
+CoreSettings make_core_settings(const DaemonConfig& c);
+
 }  // namespace ciid::daemon

@@ -93,12 +93,13 @@ class JointLimitDetector {
 bool all_finite(std::span<const double> v) noexcept;
 
 // While targets are required (active/hold), no target for longer than the timeout is a fault.
+// A timeout of 0 turns the detector off (safety.target_timeout_ms: 0).
 class TargetStreamDetector {
  public:
   explicit TargetStreamDetector(std::int64_t timeout_ns = 200'000'000) noexcept : timeout_(timeout_ns) {}
   // since_ns: time of the last target, or of the activation if no target arrived since.
   bool update(bool required, std::int64_t now_ns, std::int64_t since_ns) noexcept {
-    return required && now_ns - since_ns > timeout_;
+    return required && timeout_ > 0 && now_ns - since_ns > timeout_;
   }
 
  private:

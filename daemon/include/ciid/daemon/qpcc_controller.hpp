@@ -35,9 +35,10 @@ class QpccController final : public Controller {
   const ControllerReport* report() const noexcept override { return &report_; }
   std::uint64_t targets_accepted() const noexcept override { return targets_accepted_; }
   std::uint64_t targets_rejected() const noexcept override { return targets_rejected_; }
-  // Time of the last accepted target sample (0: none yet). Not the fault monitor's input: the
-  // CLI sends targets once (latched), so a target stream timeout does not apply to this controller.
-  std::int64_t last_accepted_target_ns() const noexcept { return last_target_ns_; }
+  // Time of the last accepted target sample (0: none yet): the target-lost fault's input
+  // (safety.target_timeout_ms; 0 turns it off for a user who sends targets once, latched). A
+  // rejected sample does not count: a stream of malformed targets is a lost stream.
+  std::int64_t last_target_ns() const noexcept override { return last_target_ns_; }
 
   // Loop thread / tests: the last tick's controller output (torques, contacts, solver diagnostics).
   const control::Command& last_command() const noexcept { return cmd_; }

@@ -10,6 +10,11 @@
 //   q⁺ = q ⊕ h v⁺  (floating base on SE(3), quaternion renormalized)
 // γ_N = gap/h for an open gap (the contact may close it exactly, no more) and
 // baumgarte·gap/h for a penetration (a fraction of it is corrected per sub-step).
+// Joint end stops (SimSettings::joint_limits): each revolute/prismatic joint with finite URDF
+// limits near one of them adds a frictionless unilateral row to the same NCP (μ = 0, normal
+// ±e_j in v, gap = q − lower or upper − q, γ as for a contact): the stop is rigid and inelastic,
+// it never pulls, and it is solved jointly with the contacts (a foot impact cannot drive a knee
+// through it). A sub-step that closes an open gap lands exactly on the limit.
 //
 // Configure-time: the constructor allocates everything (may throw ciid::ConfigError).
 // Real-time safe: set_torque(), step(), the accessors. Not real-time: energy() (cheap, but it runs
@@ -62,6 +67,8 @@ struct SimSettings {
   double dt = 1e-3;
   int substeps = 1;
   double baumgarte = 0.2;  // fraction of a penetration removed per sub-step, in [0, 1]
+  // End stops at the URDF position limits of revolute and prismatic joints (scene sim.joint_limits).
+  bool joint_limits = true;
   // Warm start on by default: consecutive sub-steps solve nearly the same contact problem (the
   // contact module keeps contacts in a stable order), so the previous impulses are a good guess.
   forward::Settings solver = [] {
@@ -94,10 +101,20 @@ enum class StepStatus : std::uint8_t {
 };
 const char* to_string(StepStatus s) noexcept;
 
+// An end-stop row of the last sub-step: joint coordinate v[v_index] at its lower (side +1) or
+// upper (side −1) limit; gap >= 0 until the limit is reached.
+struct LimitRow {
+  int v_index = 0;
+  int q_index = 0;
+  int side = 1;
+  double gap = 0.0;
+};
+
 // What the last step did (aggregated over its sub-steps; contact data of the last sub-step).
 struct StepInfo {
   StepStatus status = StepStatus::kOk;
   int num_contacts = 0;        // contacts of the last sub-step
+  int num_limits = 0;          // end-stop rows of the last sub-step (after the contacts in the NCP)
   int solver_iterations = 0;   // max over sub-steps
   double solver_residual = 0;  // max over sub-steps
   double max_penetration = 0;  // max over sub-steps of −min(gap, 0), measured before the update
@@ -134,15 +151,20 @@ class Simulator {
   const ContactPoint& contact(int i) const noexcept { return contacts_[static_cast<std::size_t>(i)]; }
   Eigen::Vector3d impulse(int i) const noexcept { return result_.lambda.segment<3>(3 * i); }
   int max_contacts() const noexcept { return nc_max_; }
-  // The contact problem of the last sub-step, for cross-checks: G = J_c M̃⁻¹ J_cᵀ (3nc x 3nc),
-  // g = J_c v_free + γ (3nc), μ (nc); and the solver's result for it.
+  // End-stop rows of the last sub-step and their impulses (>= 0: pushes the joint off the limit;
+  // N·m·s or N·s over one sub-step h).
+  int num_limits() const noexcept { return info_.num_limits; }
+  const LimitRow& limit(int i) const noexcept { return limits_[static_cast<std::size_t>(i)]; }
+  double limit_impulse(int i) const noexcept { return result_.lambda(3 * (info_.num_contacts + i) + 2); }
+  // Joints with finite limits (the most end-stop rows one sub-step can have).
+  int max_limits() const noexcept { return nl_max_; }
+  // The NCP of the last sub-step, for cross-checks: contacts, then end stops (n = nc + nl rows of
+  // 3): G = J M̃⁻¹ Jᵀ (3n x 3n), g = J v_free + γ (3n), μ (n); and the solver's result for it.
   Eigen::Block<const Eigen::MatrixXd> last_delassus() const noexcept {
-    return G_.topLeftCorner(3 * info_.num_contacts, 3 * info_.num_contacts);
+    return G_.topLeftCorner(3 * rows(), 3 * rows());
   }
-  Eigen::VectorBlock<const Eigen::VectorXd> last_drift() const noexcept {
-    return g_.head(3 * info_.num_contacts);
-  }
-  Eigen::VectorBlock<const Eigen::VectorXd> last_mu() const noexcept { return mu_.head(info_.num_contacts); }
+  Eigen::VectorBlock<const Eigen::VectorXd> last_drift() const noexcept { return g_.head(3 * rows()); }
+  Eigen::VectorBlock<const Eigen::VectorXd> last_mu() const noexcept { return mu_.head(rows()); }
   const forward::Result& last_result() const noexcept { return result_; }
 
   // Kinetic + potential energy of the current state (J). Not on the RT path.
@@ -153,6 +175,7 @@ class Simulator {
 
  private:
   bool substep(double h) noexcept;
+  int rows() const noexcept { return info_.num_contacts + info_.num_limits; }
 
   std::shared_ptr<const dynamics::Model> model_;
   std::unique_ptr<ContactDetector> detector_;
@@ -160,7 +183,7 @@ class Simulator {
   SimSettings settings_;
   PdHold pd_;
   std::vector<Push> pushes_;
-  int nq_, nv_, nj_, joff_, nc_max_;
+  int nq_, nv_, nj_, joff_, nc_max_, nl_max_;
 
   dynamics::Data data_;
   Eigen::VectorXd q_, v_, tau_cmd_, tau_applied_;
@@ -181,6 +204,12 @@ class Simulator {
   bool any_friction_ = false;
   std::vector<ContactPoint> contacts_;
   std::vector<ContactPoint> candidates_;
+  struct Stop {
+    int q_index = 0, v_index = 0;
+    double lower = 0.0, upper = 0.0;
+  };
+  std::vector<Stop> stops_;       // every joint with finite limits (empty: joint_limits off)
+  std::vector<LimitRow> limits_;  // rows of the current sub-step
   forward::Workspace ws_;
   forward::Result result_;
 };
