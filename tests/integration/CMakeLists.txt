@@ -29,10 +29,10 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
   target_compile_definitions(test_integration_lockstep_can PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              CIID_SHARED_DIR="${CIID_SHARED_DIR}" ${CIID_INTEGRATION_PATHS})
   add_dependencies(test_integration_lockstep_can ciidd ciid-sim ciid)
-  # 6-10 min in the guest (a Go2 tick costs 30-50 ms there): alone on the CPUs, as the other VM suites.
-  # PENDING (registered once it has passed in the guest):
-  # add_test(NAME integration_can_vm_suite
-  # COMMAND ${PROJECT_SOURCE_DIR}/scripts/run-can-tests.sh --shared-dir ${CIID_SHARED_DIR} --timeout 1100
-  # $<TARGET_FILE:test_integration_lockstep_can>)
-  # set_tests_properties(integration_can_vm_suite PROPERTIES TIMEOUT 1250 RUN_SERIAL TRUE LABELS "can")
+  # 9 min in the guest here (541 s, the host's 2 cores busy with other builds; a Go2 tick costs
+  # 30-50 ms there): alone on the CPUs, as the other VM suites.
+  add_test(NAME integration_can_vm_suite
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/run-can-tests.sh --shared-dir ${CIID_SHARED_DIR} --timeout 1100
+                   $<TARGET_FILE:test_integration_lockstep_can>)
+  set_tests_properties(integration_can_vm_suite PROPERTIES TIMEOUT 1250 RUN_SERIAL TRUE LABELS "can")
 endif()

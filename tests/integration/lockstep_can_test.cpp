@@ -14,6 +14,10 @@
 // (tests/integration/can_path_test.cpp shows both in-process). Two runs differed from tick 26 on;
 // ciid-sim now steps only once every motor's frame of the tick has arrived, and the daemon waits
 // long enough for the lockstep replies, so neither side depends on the kernel's delivery timing.
+// The first 10 s run in the guest of a loaded host stood with zero overruns, but the 2 s run
+// differed from tick 397 on: one tick ran on a stale joint state (state age max 1 ms) because a
+// reply took longer than the daemon's 20 ms wait; CanIo now waits up to 2 s while every motor
+// answers (then passed: 541 s of wall time for both runs, the host's 2 cores busy).
 #include "pair.hpp"
 
 using namespace std::chrono_literals;
