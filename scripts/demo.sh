@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The demo command: installs what is missing, builds, and runs the demo. Outputs land in
-# ${CIID_DEMO_OUT:-out/demo}: the Go2 jump scenario (controller + simulator in lockstep: trace CSV,
+# ${CIID_DEMO_OUT:-out/demo}: the Go2 jump scenario (ciidd + ciid-sim in lockstep over DDS: trace CSV,
 # summary JSON with its metrics, the paper's Fig. 5 layout as PNG), both robots' dynamics (JSON),
 # and a Go2 drop simulated with frictional contact (trajectory CSV, JSON summary, PNG plot).
 set -euo pipefail
@@ -11,7 +11,7 @@ build=${CIID_BUILD_DIR:-$root/build}
 out=${CIID_DEMO_OUT:-$root/out/demo}
 mkdir -p "$out"
 
-echo "== Go2 jump: the controller breaks and re-makes the four contacts itself (ciid scenario, lockstep)"
+echo "== Go2 jump: the controller breaks and re-makes the four contacts itself (ciid scenario: ciidd + ciid-sim, lockstep)"
 "$build/cli/ciid" scenario go2_jumping --out "$out/go2_jumping"
 
 for robot in panda go2; do
