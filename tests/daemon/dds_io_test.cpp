@@ -386,8 +386,15 @@ TEST(DdsIo, TraceCarriesTheControllerReport) {
   t.enabled = true;
   t.lockstep = true;
   t.report = &r;
-  io.trace(t);
-  ASSERT_TRUE(sub.wait_for_accepted(1, 5s));
+  // The trace is a best-effort stream: the writer can see the reader before the reader has
+  // matched the writer, and a sample sent then is lost. Send it again until one arrives, as the
+  // 1 kHz stream would.
+  bool got = false;
+  for (int i = 0; i < 50 && !got; ++i) {
+    io.trace(t);
+    got = sub.wait_for_accepted(1, 100ms);
+  }
+  ASSERT_TRUE(got);
   msg::Trace m{};
   ASSERT_TRUE(sub.pop(m));
   EXPECT_EQ(m.tick(), 5u);
