@@ -26,7 +26,7 @@ using Eigen::Index;
 
 // Row penalties of the multiplier iteration, relative to the Hessian's scale: large enough that
 // the iteration contracts by ~1e-7 per step, small enough to keep the factor well conditioned.
-constexpr double kRowPenalty = 1e7;
+constexpr double kRowPenalty = 1e5;
 // Proximal term (relative) that keeps the factor definite when the objective is flat in a
 // direction the rows do not fix (e.g. redundant sticking contacts with Wc = 0).
 constexpr double kProx = 1e-10;
@@ -43,37 +43,70 @@ std::size_t uz(Index i) { return static_cast<std::size_t>(i); }
 bool bounded_below(double lo) { return lo > -1e30; }
 bool bounded_above(double hi) { return hi < 1e30; }
 
-// Writes the active rows of the guess into w.R, w.rr; returns their count.
-Index build_rows(const Problem& p, Workspace& w) {
+// Writes the active rows of the guess into w.R, w.rr and returns their count; records which rows
+// are velocity rows (w.pgrow, w.pgn.size() untouched) and, for the others, the column each one
+// eliminates (w.ppivot), with the elimination x = px0 + Z z (w.pzi, w.pzs, w.px0, w.pzprim).
+// nz: free variables, ng: velocity rows.
+Index build_rows(const Problem& p, Workspace& w, Index& nz, Index& ng) {
   const Index na = w.dims.na, nc = w.dims.nc;
   Index ne = 0;
+  nz = 0;
+  ng = 0;
   const auto unit = [&](Index col, double rhs) {
     w.R.row(ne).setZero();
     w.R(ne, col) = 1;
     w.rr[ne] = rhs;
+    w.ppivot[uz(ne)] = col;
     ++ne;
   };
+  const auto velocity_row = [&] {
+    w.ppivot[uz(ne)] = -1;
+    w.pgrow[uz(ng++)] = ne;
+    ++ne;
+  };
+  const auto fixed = [&](Index col, double value) {
+    w.pzi[uz(col)] = -1;
+    w.pzs[col] = 0;
+    w.px0[col] = value;
+  };
+  const auto free_var = [&](Index col) {
+    w.pzi[uz(col)] = nz;
+    w.pzs[col] = 1;
+    w.px0[col] = 0;
+    w.pzprim[uz(nz++)] = col;
+  };
   for (Index i = 0; i < na; ++i) {
-    if (w.pact[uz(i)] < 0) unit(i, p.lambda_a_min[i]);
-    if (w.pact[uz(i)] > 0) unit(i, p.lambda_a_max[i]);
+    if (w.pact[uz(i)] < 0) {
+      unit(i, p.lambda_a_min[i]);
+      fixed(i, p.lambda_a_min[i]);
+    } else if (w.pact[uz(i)] > 0) {
+      unit(i, p.lambda_a_max[i]);
+      fixed(i, p.lambda_a_max[i]);
+    } else {
+      free_var(i);
+    }
   }
   for (Index j = 0; j < nc; ++j) {
     const Index k = na + 3 * j, c3 = 3 * j;
     w.prow[uz(j)] = ne;
     switch (w.pmodes[uz(j)]) {
       case Mode::Break:
-        for (Index c = 0; c < 3; ++c) unit(k + c, 0);
+        for (Index c = 0; c < 3; ++c) {
+          unit(k + c, 0);
+          fixed(k + c, 0);
+        }
         if (w.pcorner[uz(j)] != 0) {
           w.R.row(ne) = w.G.row(c3 + 2);
           w.rr[ne] = -p.g[c3 + 2];
-          ++ne;
+          velocity_row();
         }
         break;
       case Mode::Stick:
         for (Index c = 0; c < 3; ++c) {
+          free_var(k + c);
           w.R.row(ne) = w.G.row(c3 + c);
           w.rr[ne] = -p.g[c3 + c];
-          ++ne;
+          velocity_row();
         }
         break;
       case Mode::Slide: {
@@ -82,26 +115,37 @@ Index build_rows(const Problem& p, Workspace& w) {
         w.R(ne - 1, k + 2) = mu * co;
         unit(k + 1, 0);
         w.R(ne - 1, k + 2) = mu * si;
+        // λ = λ_N (−μ d, 1): one free variable.
+        free_var(k + 2);
+        w.pzi[uz(k)] = w.pzi[uz(k + 1)] = w.pzi[uz(k + 2)];
+        w.pzs[k] = -mu * co;
+        w.pzs[k + 1] = -mu * si;
+        w.px0[k] = w.px0[k + 1] = 0;
         w.R.row(ne) = w.G.row(c3 + 2);
         w.rr[ne] = -p.g[c3 + 2];
-        ++ne;
+        velocity_row();
         if (w.pcorner[uz(j)] != 0) {
           // Held at zero speed: sticking with λ on the cone's boundary.
           for (Index c = 0; c < 2; ++c) {
             w.R.row(ne) = w.G.row(c3 + c);
             w.rr[ne] = -p.g[c3 + c];
-            ++ne;
+            velocity_row();
           }
         } else if (mu > 0) {
           w.R.row(ne) = co * w.G.row(c3 + 1) - si * w.G.row(c3);
           w.rr[ne] = -(co * p.g[c3 + 1] - si * p.g[c3]);
-          ++ne;
+          velocity_row();
         }
         break;
       }
     }
   }
   return ne;
+}
+
+Index build_rows(const Problem& p, Workspace& w) {
+  Index nz = 0, ng = 0;
+  return build_rows(p, w, nz, ng);
 }
 
 struct Tolerances {
@@ -112,49 +156,116 @@ struct Tolerances {
   double grad;    // stationarity (gradient units)
 };
 
-// min ½xᵀQ0x − q0ᵀx s.t. R x = rr by the method of multipliers from w.px_prev; result in w.px,
-// multipliers in w.nu. False when the rows cannot be met (inconsistent piece) or on failure.
-bool solve_rows(Workspace& w, Index ne, const Tolerances& tol) {
+// min ½xᵀQ0x − q0ᵀx s.t. R x = rr: the rows that fix or tie variables are eliminated
+// (x = px0 + Z z), the velocity rows A z = c are met by the method of multipliers on one factor of
+// ZᵀQ0Z + ρAᵀA + εI (ρ large, so 2–3 solves; redundant but consistent rows, as on a rigid foot's
+// contact patch, need no special care), starting at w.px_prev. Result in w.px, multipliers of all
+// rows in w.nu (those of the eliminated rows from the stationarity ∇f + Rᵀν = 0 at their column).
+// False when the rows cannot be met (inconsistent piece) or on failure.
+bool solve_rows(Workspace& w, Index ne, Index nz, Index ng, const Tolerances& tol) {
   // More rows than unknowns: only redundant rows could be met; a generic piece like that is empty.
-  if (ne > w.Kp.rows()) return false;
+  if (ng > nz) return false;
+  const Index n = w.px.size();
   const double eps = kProx * tol.base;
+  // Velocity rows in z: a_r = R_r Z, c_r = rr_r − R_r px0.
+  for (Index g = 0; g < ng; ++g) {
+    const Index r = w.pgrow[uz(g)];
+    auto a = w.pA.row(g).head(nz);
+    a.setZero();
+    double c = w.rr[r];
+    for (Index i = 0; i < n; ++i) {
+      const double v = w.R(r, i);
+      if (v == 0) continue;
+      const Index z = w.pzi[uz(i)];
+      if (z >= 0) {
+        a[z] += w.pzs[i] * v;
+      } else {
+        c -= v * w.px0[i];
+      }
+    }
+    w.pc[g] = c;
+    const double nrm = a.squaredNorm();
+    if (!(nrm > 0)) {
+      // A row no free variable moves: met already, or the piece is empty.
+      if (std::abs(c) > tol.rows) return false;
+      w.rho_r[g] = 0;
+    } else {
+      w.rho_r[g] = kRowPenalty * tol.base / nrm;
+    }
+  }
+  // Zᵀ Q0 Z (each x entry maps to one z) and Zᵀ(q0 − Q0 px0).
+  auto K = w.Kp.topLeftCorner(nz, nz);
+  K.setZero();
+  w.pgf = w.q0;
+  for (Index j = 0; j < n; ++j)
+    if (w.pzi[uz(j)] < 0 && w.px0[j] != 0) w.pgf.noalias() -= w.Q0.col(j) * w.px0[j];
+  w.pzh.head(nz).setZero();
+  for (Index j = 0; j < n; ++j) {
+    const Index zj = w.pzi[uz(j)];
+    if (zj < 0) continue;
+    const double sj = w.pzs[j];
+    w.pzh[zj] += sj * w.pgf[j];
+    for (Index i = 0; i < n; ++i) {
+      const Index zi = w.pzi[uz(i)];
+      if (zi >= 0) K(zi, zj) += w.pzs[i] * sj * w.Q0(i, j);
+    }
+  }
+  K.diagonal().array() += eps;
+  if (ng > 0) {
+    w.Rs.topLeftCorner(ng, nz) = w.rho_r.head(ng).cwiseSqrt().asDiagonal() * w.pA.topLeftCorner(ng, nz);
+    K.noalias() += w.Rs.topLeftCorner(ng, nz).transpose() * w.Rs.topLeftCorner(ng, nz);
+  }
+  for (Index z = 0; z < nz; ++z) w.pzp[z] = w.px_prev[w.pzprim[uz(z)]];
+  w.pgn.head(ng).setZero();
+  bool done = nz == 0;
+  if (nz > 0) {
+    Eigen::Ref<Eigen::MatrixXd> kr = w.Kp.topLeftCorner(nz, nz);
+    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(kr);
+    if (llt.info() != Eigen::Success) return false;
+    for (int it = 0; it < kMaxMultiplierIter && !done; ++it) {
+      auto rhs = w.pzr.head(nz);
+      rhs = w.pzh.head(nz) + eps * w.pzp.head(nz);
+      if (ng > 0) {
+        w.pres.head(ng) = w.rho_r.head(ng).cwiseProduct(w.pc.head(ng)) - w.pgn.head(ng);
+        rhs.noalias() += w.pA.topLeftCorner(ng, nz).transpose() * w.pres.head(ng);
+      }
+      auto z = w.pz.head(nz);
+      z = rhs;
+      kr.triangularView<Eigen::Lower>().solveInPlace(z);
+      kr.triangularView<Eigen::Lower>().transpose().solveInPlace(z);
+      if (!z.allFinite()) return false;
+      double res = 0;
+      if (ng > 0) {
+        w.pres.head(ng).noalias() = w.pA.topLeftCorner(ng, nz) * z;
+        w.pres.head(ng) -= w.pc.head(ng);
+        w.pgn.head(ng) += w.rho_r.head(ng).cwiseProduct(w.pres.head(ng));
+        res = inf_norm(w.pres.head(ng));
+      }
+      const double drift = eps * inf_norm(z - w.pzp.head(nz));
+      w.pzp.head(nz) = z;
+      done = res <= tol.rows && drift <= tol.grad;
+    }
+  }
+  if (!done) return false;
+  for (Index i = 0; i < n; ++i) {
+    const Index z = w.pzi[uz(i)];
+    w.px[i] = z >= 0 ? w.pzs[i] * w.pz[z] : w.px0[i];
+  }
+  w.px_prev = w.px;
+  // Multipliers: the velocity rows' from the iteration; an eliminated row's from ∇f + Rᵀν = 0 at
+  // the column it eliminates (no other eliminated row touches that column).
+  w.pgf.noalias() = w.Q0 * w.px;
+  w.pgf -= w.q0;
+  for (Index g = 0; g < ng; ++g) {
+    const Index r = w.pgrow[uz(g)];
+    w.nu[r] = w.pgn[g];
+    w.pgf.noalias() += w.R.row(r).transpose() * w.pgn[g];
+  }
   for (Index r = 0; r < ne; ++r) {
-    const double nrm = w.R.row(r).squaredNorm();
-    w.rho_r[r] = kRowPenalty * tol.base / std::max(nrm, 1e-300);
+    const Index c = w.ppivot[uz(r)];
+    if (c >= 0) w.nu[r] = -w.pgf[c];
   }
-  w.Kp = w.Q0;
-  w.Kp.diagonal().array() += eps;
-  if (ne > 0) {
-    w.Rs.topRows(ne) = w.rho_r.head(ne).cwiseSqrt().asDiagonal() * w.R.topRows(ne);
-    w.Kp.noalias() += w.Rs.topRows(ne).transpose() * w.Rs.topRows(ne);
-  }
-  if (w.Kp.rows() == 0) return true;
-  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(w.Kp);
-  if (llt.info() != Eigen::Success) return false;
-  w.nu.head(ne).setZero();
-  for (int it = 0; it < kMaxMultiplierIter; ++it) {
-    w.prhs = w.q0 + eps * w.px_prev;
-    if (ne > 0) {
-      w.pres.head(ne) = w.rho_r.head(ne).cwiseProduct(w.rr.head(ne)) - w.nu.head(ne);
-      w.prhs.noalias() += w.R.topRows(ne).transpose() * w.pres.head(ne);
-    }
-    w.px = w.prhs;
-    w.Kp.triangularView<Eigen::Lower>().solveInPlace(w.px);
-    w.Kp.triangularView<Eigen::Lower>().transpose().solveInPlace(w.px);
-    if (!w.px.allFinite()) return false;
-    double res = 0;
-    if (ne > 0) {
-      w.pres.head(ne) = w.rr.head(ne);
-      w.pres.head(ne).noalias() -= w.R.topRows(ne) * w.px;
-      w.pres.head(ne) = -w.pres.head(ne);
-      w.nu.head(ne) += w.rho_r.head(ne).cwiseProduct(w.pres.head(ne));
-      res = inf_norm(w.pres.head(ne));
-    }
-    const double drift = eps * inf_norm(w.px - w.px_prev);
-    w.px_prev = w.px;
-    if (res <= tol.rows && drift <= tol.grad) return true;
-  }
-  return false;
+  return true;
 }
 
 // dV/dθ of sliding contact j (envelope theorem on L = f + νᵀ(R x − r)); w.ps must hold σ.
@@ -196,9 +307,10 @@ double angle_gradients(const Problem& p, Workspace& w) {
 
 // One solve of the current guess: rows, multiplier iteration, σ.
 bool evaluate(const Problem& p, Workspace& w, const Tolerances& tol, int& solves) {
-  const Index ne = build_rows(p, w);
+  Index nz = 0, ng = 0;
+  const Index ne = build_rows(p, w, nz, ng);
   ++solves;
-  if (!solve_rows(w, ne, tol)) return false;
+  if (!solve_rows(w, ne, nz, ng, tol)) return false;
   w.ps = p.g;
   w.ps.noalias() += w.G * w.px;
   return true;

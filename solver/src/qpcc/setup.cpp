@@ -102,6 +102,13 @@ void init(const Problem& problem, Workspace& w, Results& r) {
   for (Eigen::VectorXd* v : {&w.rr, &w.rho_r, &w.nu, &w.pres}) v->setZero(nrow);
   w.prow.assign(static_cast<std::size_t>(d.nc), 0);
   w.Kp.setZero(n, n);
+  w.pzi.assign(static_cast<std::size_t>(n), -1);
+  w.pzprim.assign(static_cast<std::size_t>(n), 0);
+  w.ppivot.assign(static_cast<std::size_t>(nrow), -1);
+  w.pgrow.assign(static_cast<std::size_t>(nrow), 0);
+  for (Eigen::VectorXd* v : {&w.pzs, &w.px0, &w.pz, &w.pzp, &w.pzh, &w.pzr, &w.pgf}) v->setZero(n);
+  w.pA.setZero(nrow, n);
+  for (Eigen::VectorXd* v : {&w.pc, &w.pgn}) v->setZero(nrow);
   for (Eigen::VectorXd* v : {&w.px, &w.px_prev, &w.px_save, &w.prhs}) v->setZero(n);
   w.ps.setZero(n3);
   for (Eigen::VectorXd* v : {&w.pgrad, &w.pgrad0, &w.ptheta0, &w.pdh, &w.pv}) v->setZero(d.nc);

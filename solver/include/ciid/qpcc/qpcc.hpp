@@ -173,10 +173,23 @@ struct Workspace {
   Eigen::VectorXd ptheta;            // nc: sliding direction angle in the (t1, t2) plane
   std::vector<signed char> pact;     // na: −1 at lower bound, +1 at upper, 0 free
   std::vector<signed char> pcorner;  // nc: a breaking contact held at σ_N = 0 (λ = 0 and σ_N = 0)
-  Eigen::MatrixXd R, Rs;             // (na + 5nc) × n: the active constraint rows, scaled copy
-  Eigen::VectorXd rr, rho_r, nu;     // na + 5nc: right-hand sides, penalties, multipliers
-  std::vector<Eigen::Index> prow;    // nc: first row of each contact
-  Eigen::MatrixXd Kp;                // n × n: factor of Q0 + Rᵀ diag(ρ) R + εI
+  // (na + 5nc) × n: the active constraint rows (row-major: built and read row by row)
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> R;
+  Eigen::MatrixXd Rs;              // (na + 5nc) × n: the scaled velocity rows in z
+  Eigen::VectorXd rr, rho_r, nu;   // na + 5nc: right-hand sides, penalties (velocity rows), multipliers
+  std::vector<Eigen::Index> prow;  // nc: first row of each contact
+  // The rows that fix a variable or tie it to another (actuator bounds, λc = 0 of a break, the
+  // friction law of a slide) are eliminated: x = px0 + Z z, Z with one nonzero (pzs) per row of x,
+  // so a piece is solved in the nz free variables against its velocity rows only.
+  std::vector<Eigen::Index> pzi;           // n: z index of each entry of x (−1 fixed)
+  std::vector<Eigen::Index> pzprim;        // n: for each z, the entry of x equal to it (scale 1)
+  std::vector<Eigen::Index> ppivot;        // na + 5nc: a row's eliminated column (−1 for velocity rows)
+  std::vector<Eigen::Index> pgrow;         // na + 5nc: the velocity rows of the piece (rows of R)
+  Eigen::VectorXd pzs, px0;                // n: scale of x_i in z, fixed values
+  Eigen::VectorXd pz, pzp, pzh, pzr, pgf;  // n (nz used): z, its previous value, Zᵀ(q0 − Q0 px0), rhs; n: ∇f
+  Eigen::MatrixXd pA;                      // (na + 5nc) × n: velocity rows in z (ng × nz used)
+  Eigen::VectorXd pc, pgn;                 // na + 5nc: their right-hand sides and multipliers
+  Eigen::MatrixXd Kp;  // n × n: factor of Zᵀ Q0 Z + Aᵀ diag(ρ) A + εI (nz × nz used)
   Eigen::VectorXd px, px_prev, px_save, prhs, pres, ps;  // n, n, n, n, na + 5nc, 3nc
   Eigen::VectorXd pgrad, pgrad0, ptheta0;                // nc
   Eigen::MatrixXd pH;                                    // nc × nc: angle Hessian (finite differences)
