@@ -99,9 +99,6 @@ qp::Problem read_problem(const std::string& path) {
   if (!root.is_object()) throw ConfigError(path, "", "expected a JSON object");
   const Reader rd{path, root};
   const Eigen::Index na = rd.size("na"), nc = rd.size("nc"), n3 = 3 * nc;
-  // ciid::qpcc::solve reads an empty matrix's maximum (undefined, it crashed) when nc = 0.
-  if (nc == 0)
-    throw ConfigError(path, "nc", "must be >= 1 (a problem without contacts is not supported yet)");
   const Eigen::MatrixXd A = rd.matrix("A", -1, na);
   const Eigen::Index m = A.rows();
   qp::Problem p(qp::Dims{na, nc, m});
@@ -171,6 +168,13 @@ qp::Settings read_settings(const std::string& path) {
         throw ConfigError(path, key, "expected a number");
       }
     };
+    const auto boolean = [&](bool& dst) {
+      try {
+        dst = v.as<bool>();
+      } catch (const YAML::Exception&) {
+        throw ConfigError(path, key, "expected true or false");
+      }
+    };
     const auto integer = [&](int& dst) {
       try {
         dst = v.as<int>();
@@ -206,13 +210,27 @@ qp::Settings read_settings(const std::string& path) {
       num(s.bcl_omega_init);
     else if (key == "mode_penalty_ratio")
       num(s.mode_penalty_ratio);
-    else if (key == "warm_start") {
-      try {
-        s.warm_start = v.as<bool>();
-      } catch (const YAML::Exception&) {
-        throw ConfigError(path, key, "expected true or false");
-      }
-    } else {
+    else if (key == "polish_stable_iter")
+      integer(s.polish_stable_iter);
+    else if (key == "polish_max_solves")
+      integer(s.polish_max_solves);
+    else if (key == "explore_directions")
+      integer(s.explore_directions);
+    else if (key == "explore_pairs_max_contacts")
+      integer(s.explore_pairs_max_contacts);
+    else if (key == "explore_max_solves")
+      integer(s.explore_max_solves);
+    else if (key == "warm_start")
+      boolean(s.warm_start);
+    else if (key == "polish")
+      boolean(s.polish);
+    else if (key == "polish_try_stick")
+      boolean(s.polish_try_stick);
+    else if (key == "explore_cold")
+      boolean(s.explore_cold);
+    else if (key == "explore_warm")
+      boolean(s.explore_warm);
+    else {
       throw ConfigError(path, key, "unknown setting");
     }
   }
@@ -227,6 +245,14 @@ qp::Settings read_settings(const std::string& path) {
   if (!(s.bcl_eta_init > 0)) throw ConfigError(path, "bcl_eta_init", "must be > 0");
   if (!(s.bcl_omega_init > 0)) throw ConfigError(path, "bcl_omega_init", "must be > 0");
   if (!(s.time_limit_us >= 0)) throw ConfigError(path, "time_limit_us", "must be >= 0");
+  if (s.polish_stable_iter <= 0) throw ConfigError(path, "polish_stable_iter", "must be > 0");
+  if (s.polish_max_solves <= 0) throw ConfigError(path, "polish_max_solves", "must be > 0");
+  if (s.explore_directions <= 0) throw ConfigError(path, "explore_directions", "must be > 0");
+  if (s.explore_pairs_max_contacts < 0) throw ConfigError(path, "explore_pairs_max_contacts", "must be >= 0");
+  if (s.explore_max_solves < 0) throw ConfigError(path, "explore_max_solves", "must be >= 0");
+  if ((s.explore_cold || s.explore_warm) && !s.polish)
+    throw ConfigError(path, s.explore_cold ? "explore_cold" : "explore_warm",
+                      "the neighbourhood search needs polish: true");
   return s;
 }
 

@@ -36,7 +36,7 @@ Sequence make_sequence(Eigen::Index na, Eigen::Index nc, Eigen::Index m, int tic
   return s;
 }
 
-bool g_polish = false;  // the solver's polish and cold neighbourhood search (off by default)
+bool g_polish = true;  // the polish (the default) and the cold neighbourhood search, or the ALM alone
 
 double pct(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
   for (bool polish : {true, false}) {
     g_polish = polish;
     std::printf("\n=== %s ===\n",
-                polish ? "polish on (+ cold neighbourhood search)" : "default settings (ALM only)");
+                polish ? "defaults (polish on) + explore_cold" : "ALM only (polish: false)");
     std::printf("QPCC solve (per tick of a slowly varying sequence of 500 problems)\n");
     for (bool warm : {false, true}) {
       report("go2 na=12 nc=4", 12, 4, 18, warm);

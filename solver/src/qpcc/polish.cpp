@@ -826,6 +826,25 @@ int alternatives(const Problem& p, const Workspace& w, Index j, int directions, 
 
 }  // namespace
 
+bool try_stick(const Problem& p, const Settings& st, Workspace& w, int& solves) noexcept {
+  bool any = false;
+  for (std::size_t j = 0; j < w.pmodes.size(); ++j) any |= w.pmodes[j] == Mode::Slide && w.pcorner[j] == 0;
+  if (!any) return false;
+  const double f0 = objective_at_copies(w);
+  save_best(w);
+  for (std::size_t j = 0; j < w.pmodes.size(); ++j) {
+    if (w.pmodes[j] == Mode::Slide && w.pcorner[j] == 0) w.pmodes[j] = Mode::Stick;
+  }
+  w.polish_valid = true;
+  const PolishOutcome po = polish(p, st, w);
+  solves += po.solves;
+  // Strictly cheaper only: ties to stick made the sanding pad stop where it should slide.
+  if (po.success && objective_at_copies(w) < f0 - 1e-12 * (1 + std::abs(f0))) return true;
+  restore_best(w);
+  w.polish_valid = true;
+  return false;
+}
+
 bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best, int& solves,
              int& pieces) noexcept {
   const Index nc = w.dims.nc;

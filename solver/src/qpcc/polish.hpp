@@ -31,6 +31,14 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
 bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best, int& solves,
              int& pieces) noexcept;
 
+// After a successful polish whose piece has sliding contacts: polishes the piece with all of them
+// sticking and keeps it when its objective is lower. The
+// polish corrects a guess only where an inequality of its piece is violated or a held one wants
+// release, so from a sliding piece it never tries stick for a contact whose slip should stop (a
+// warm start then creeps on). True when the solution in w was replaced. Uses the neighbourhood
+// search's best-solution store.
+bool try_stick(const Problem& p, const Settings& st, Workspace& w, int& solves) noexcept;
+
 // ½ x̂ᵀ Q0 x̂ − q0ᵀ x̂ (the objective without its constant) at w.xhat; uses w.prhs as scratch.
 double objective_at_copies(Workspace& w) noexcept;
 

@@ -207,6 +207,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   const auto try_polish = [&] {
     const detail::PolishOutcome po = detail::polish(p, st, w);
     r.polish_solves += po.solves;
+    if (po.success && st.polish_try_stick) detail::try_stick(p, st, w, r.polish_solves);
     return po.success;
   };
 

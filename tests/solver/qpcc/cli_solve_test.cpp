@@ -378,10 +378,12 @@ TEST_F(CliSolve, SettingsFileIsHonoured) {
   EXPECT_EQ(res.j["status"], "max_iterations");
   EXPECT_EQ(res.j["iterations_inner"], 1);
 
-  // The tolerances are read: a tight one costs more iterations than a loose one.
-  const Res loose =
-      parse(p, solve(p, " --settings '" + write("l.yaml", "eps_abs: 1e-4\neps_rel: 1e-4\n") + "'"));
-  const Res tight = parse(p, solve(p, " --settings '" + write("t.yaml", kTight) + "'"));
+  // The tolerances are read: with the ALM alone (the polish would end both on the same piece) a
+  // tight one costs more iterations than a loose one.
+  const Res loose = parse(
+      p, solve(p, " --settings '" + write("l.yaml", "polish: false\neps_abs: 1e-4\neps_rel: 1e-4\n") + "'"));
+  const Res tight =
+      parse(p, solve(p, " --settings '" + write("t.yaml", std::string("polish: false\n") + kTight) + "'"));
   EXPECT_EQ(loose.j["status"], "solved");
   EXPECT_EQ(tight.j["status"], "solved");
   EXPECT_LT(loose.j["iterations_inner"].get<int>(), tight.j["iterations_inner"].get<int>());
@@ -455,6 +457,28 @@ TEST_F(CliSolve, NoActuatorsNoTaskRows) {
   EXPECT_NEAR(lc[2], 1, 1e-9);
 }
 
+TEST_F(CliSolve, NoContactsIsABoxedLeastSquares) {
+  // nc = 0: min ½‖λa + b‖² with λa,1 ≤ 0.5, i.e. the clamp of −b = (2, 1) into the box, objective
+  // ½ (2 − 0.5)² = 1.125; no contacts, so empty impulses, velocities and modes.
+  const std::string file = write("n.json", std::string(R"({"na": 2, "nc": 0, "A": [[1, 0], [0, 1]],
+      "B": [[], []], "b": [-2, -1], "C": [], "D": [], "g": [], "mu": [], "lambda_a_max": [0.5, 1e30]})"));
+  for (const char* settings : {"", "polish: false\n"}) {
+    SCOPED_TRACE(settings);
+    const CliRun r = run("--json --problem '" + file + "' --settings '" +
+                         write("n.yaml", std::string(kTight) + settings) + "'");
+    ASSERT_EQ(r.code, 0) << r.out << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_EQ(j["status"], "solved");
+    EXPECT_EQ(j["lambda_a"][0], 0.5);
+    EXPECT_NEAR(j["lambda_a"][1].get<double>(), 1.0, 1e-9);
+    EXPECT_EQ(j["lambda_c"], json::array());
+    EXPECT_EQ(j["sigma"], json::array());
+    EXPECT_EQ(j["modes"], json::array());
+    EXPECT_NEAR(j["objective"].get<double>(), 1.125, 1e-9);
+    EXPECT_EQ(j["complementarity"], 0);
+  }
+}
+
 TEST_F(CliSolve, DegenerateFilesAreRejectedNamingTheKey) {
   const auto check = [&](const std::string& text, const std::string& message) {
     SCOPED_TRACE(text);
@@ -472,9 +496,6 @@ TEST_F(CliSolve, DegenerateFilesAreRejectedNamingTheKey) {
   // Sizes no file could need without holding the numbers (m = 0, nc = 0): refused, not bad_alloc.
   check(R"({"na": 100000000000, "nc": 0, "A": [], "B": [], "b": [], "C": [], "D": [], "g": [], "mu": []})",
         "na: too large (at most 1000)");
-  // No contacts: the solver does not handle it yet (it crashed), so the reader says so.
-  check(R"({"na": 1, "nc": 0, "A": [[1]], "B": [[]], "b": [1], "C": [], "D": [], "g": [], "mu": []})",
-        "nc: must be >= 1");
   // A directory is neither a problem nor a settings file (it used to give a stream error).
   const CliRun r = run("--problem '" + dir_.string() + "'");
   EXPECT_EQ(r.code, 2);
@@ -506,6 +527,11 @@ TEST_F(CliSolve, UnreadableFilesAreRejectedNamingTheFile) {
        (dir_ / "z.yaml").string(), "max_iter: must be > 0"},
       {"--problem '" + good + "' --settings '" + write("y.yaml", std::string("max_iter: [1\n")) + "'",
        (dir_ / "y.yaml").string(), "not valid YAML"},
+      {"--problem '" + good + "' --settings '" +
+           write("e.yaml", std::string("polish: false\nexplore_cold: true\n")) + "'",
+       (dir_ / "e.yaml").string(), "explore_cold: the neighbourhood search needs polish: true"},
+      {"--problem '" + good + "' --settings '" + write("p.yaml", std::string("polish: maybe\n")) + "'",
+       (dir_ / "p.yaml").string(), "polish: expected true or false"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.args);

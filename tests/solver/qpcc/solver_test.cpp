@@ -227,7 +227,7 @@ void set_tick(Problem& p, const Problem& base, int k) {
   p.g = base.g + 0.01 * std::sin(0.02 * k) * VectorXd::Ones(p.g.size());
 }
 
-TEST(QpccSolve, WarmStartNeedsMarkedlyFewerIterations) {
+void warm_start_needs_markedly_fewer_iterations(bool polish) {
   std::mt19937 rng(8);
   Problem base = test::random_problem(rng, 3, 2, 4, true);
   Problem p = base;
@@ -236,6 +236,7 @@ TEST(QpccSolve, WarmStartNeedsMarkedlyFewerIterations) {
   init(p, warm_w, warm_r);
   init(p, cold_w, cold_r);
   Settings warm_s, cold_s;
+  warm_s.polish = cold_s.polish = polish;
   cold_s.warm_start = false;
   long warm_it = 0, cold_it = 0;
   int warm_solved = 0, cold_solved = 0;
@@ -253,6 +254,11 @@ TEST(QpccSolve, WarmStartNeedsMarkedlyFewerIterations) {
               cold_solved);
   EXPECT_LT(2 * warm_it, cold_it);
   EXPECT_GE(warm_solved, cold_solved);
+}
+
+TEST(QpccSolve, WarmStartNeedsMarkedlyFewerIterations) { warm_start_needs_markedly_fewer_iterations(true); }
+TEST(QpccSolve, WarmStartNeedsMarkedlyFewerAlmIterations) {
+  warm_start_needs_markedly_fewer_iterations(false);
 }
 
 // No contacts: a box-constrained least squares, min ½‖λa + b‖² with λa ≤ 2: the clamp of −b.
@@ -345,6 +351,48 @@ TEST(QpccSolve, IllConditionedInputStaysFinite) {
   EXPECT_TRUE(r.lambda_c.allFinite());
 }
 
+// A slip that should stop: one actuator a pushes a block along t1 (σ = (a + λ_t1, λ_t2, λ_N − 1),
+// D = I), the task is the slip speed ½(σ_t1 − v)², Wa = Wc = 0.01, μ = 0.5. At v = 1 the block
+// slides. At v = 0.01 sliding is still a consistent piece (a ≈ 0.505 > μ, slip ≈ 0.005, a local
+// optimum) but sticking with a = 0, λ = (0, 0, 1) is cheaper: ½v² + ½Wc = 0.00505 against
+// ≈ 0.0075. A warm polish from the sliding tick must find the stick (and does not without the
+// slide → stick check, which shows the check is what finds it).
+TEST(QpccSolve, WarmPolishStopsASlipThatShouldStop) {
+  Problem p(Dims{1, 1, 1});
+  p.A << 1;
+  p.B << 1, 0, 0;
+  p.C << 1, 0, 0;
+  p.D.setIdentity();
+  p.g << 0, 0, -1;
+  p.mu << 0.5;
+  p.Wa << 0.01;
+  p.Wc.setConstant(0.01);
+  for (const bool check : {true, false}) {
+    SCOPED_TRACE(check);
+    Workspace w;
+    Results r;
+    init(p, w, r);
+    Settings s = tight();
+    s.polish_try_stick = check;
+    p.b << -1;  // v = 1
+    ASSERT_EQ(solve(p, s, w, r), Status::Solved);
+    ASSERT_EQ(r.modes[0], Mode::Slide);
+    p.b << -0.01;  // v = 0.01
+    ASSERT_EQ(solve(p, s, w, r), Status::Solved);
+    EXPECT_TRUE(r.polished);
+    if (check) {
+      EXPECT_EQ(r.modes[0], Mode::Stick);
+      EXPECT_NEAR(r.objective, 0.00505, 1e-10);
+      EXPECT_NEAR(r.lambda_a[0], 0, 1e-9);
+      EXPECT_NEAR((r.lambda_c - Vector3d(0, 0, 1)).norm(), 0, 1e-9);
+      EXPECT_LE(r.sigma.norm(), 1e-9);
+    } else {
+      EXPECT_EQ(r.modes[0], Mode::Slide);
+      EXPECT_GT(r.objective, 0.007);
+    }
+  }
+}
+
 void no_allocation_across_10000_solves(bool polish) {
   std::mt19937 rng(12);
   const Problem base = test::random_problem(rng, 12, 4, 18, true);
@@ -385,7 +433,7 @@ TEST(QpccSolve, PolishedWarmStartMatchesTheAlmAndSkipsItsIterations) {
   init(p, pw, pr);
   init(p, aw, ar);
   Settings ps, as;
-  ps.polish = true;
+  as.polish = false;  // the ALM alone
   int polished = 0, zero_iter = 0, compared = 0;
   for (int k = 0; k < 200; ++k) {
     set_tick(p, base, k);

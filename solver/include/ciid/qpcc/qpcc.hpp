@@ -114,12 +114,17 @@ struct Settings {
   // contact), solved to full precision by a few linear solves. It is tried first from the warm
   // start's modes, then from the augmented-Lagrangian iterate once its modes have been stable for
   // polish_stable_iter inner iterations (and again after doubling that count on failure).
-  // Off by default for now: it finds the QPCC's optimum exactly, and on the shipped Go2 standing
-  // controller that optimum lets lightly loaded feet slide or lift (the controllers and scenarios
-  // were tuned on the unpolished iterate); enable it once the controllers are retuned.
-  bool polish = false;
+  // On by default: it returns the exact optimum of the identified piece, and a warm tick whose
+  // active set still holds needs no ALM iteration. `polish = false` leaves the ALM alone (slow to
+  // reach tight tolerances: it stops at max_iter on most Go2-sized cold problems).
+  bool polish = true;
   int polish_stable_iter = 4;
   int polish_max_solves = 40;  // linear solves (factorizations) per polish attempt
+  // After a polish that ends with sliding contacts, also polish the piece where they all stick and
+  // keep the cheaper: the polish's own corrections never turn a slide into stick while the slide
+  // stays consistent, so without this check a slip that should stop creeps on from tick to tick.
+  // Costs one more polish on ticks with sliding contacts.
+  bool polish_try_stick = true;
   // Neighbourhood search after a solve: from the solution found, polish every piece that differs
   // in one contact's mode (sliding tried from several directions) and move to the best; repeat
   // while it improves. It finds the global optimum far more often (the problem is nonconvex) at
