@@ -16,7 +16,11 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
   target_compile_definitions(test_integration_realtime_dds PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              CIID_SHARED_DIR="${CIID_SHARED_DIR}" ${CIID_INTEGRATION_PATHS})
   add_dependencies(test_integration_realtime_dds ciidd ciid-sim ciid)
-  # Registered once the polish controller is on main (a QPCC tick takes ~5 ms without it).
+  # RUN_SERIAL: it measures the loop, so nothing else runs beside it; the lock as for every test
+  # that picks its DDS domain from the pid. 30 s of recording plus start-up and shutdown.
+  include(GoogleTest)
+  gtest_discover_tests(test_integration_realtime_dds DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE
+                       RESOURCE_LOCK dds_pid_domain)
 
   # The CAN data path (MIT encoding, reply lag) in one process on the host: no vcan needed.
   ciid_add_test(NAME test_integration_can_path SOURCES can_path_test.cpp LIBS ciid::daemon ciid::sim TIMEOUT 600)
@@ -29,10 +33,10 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
   target_compile_definitions(test_integration_lockstep_can PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              CIID_SHARED_DIR="${CIID_SHARED_DIR}" ${CIID_INTEGRATION_PATHS})
   add_dependencies(test_integration_lockstep_can ciidd ciid-sim ciid)
-  # Not in CTest yet: this 10 s + 2 s version has not had a clean run in the guest (one 10 s run lost
-  # its base state at tick 1460, most likely a lockstep wait past the old 1 s timeout on the loaded
-  # host; a tick costs ~30 ms there, ~6 min per 10 s run). The 200-tick version passed (identical runs).
-  # To register once it passes:
-  #   add_test(NAME integration_can_vm_suite COMMAND scripts/run-can-tests.sh --shared-dir ...
-  #            $<TARGET_FILE:test_integration_lockstep_can>), TIMEOUT 900, RUN_SERIAL, LABELS can
+  # 6-10 min in the guest (a Go2 tick costs 30-50 ms there): alone on the CPUs, as the other VM suites.
+  # PENDING (registered once it has passed in the guest):
+  # add_test(NAME integration_can_vm_suite
+  # COMMAND ${PROJECT_SOURCE_DIR}/scripts/run-can-tests.sh --shared-dir ${CIID_SHARED_DIR} --timeout 1100
+  # $<TARGET_FILE:test_integration_lockstep_can>)
+  # set_tests_properties(integration_can_vm_suite PROPERTIES TIMEOUT 1250 RUN_SERIAL TRUE LABELS "can")
 endif()
