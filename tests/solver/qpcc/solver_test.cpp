@@ -355,8 +355,8 @@ TEST(QpccSolve, IllConditionedInputStaysFinite) {
 // D = I), the task is the slip speed ½(σ_t1 − v)², Wa = Wc = 0.01, μ = 0.5. At v = 1 the block
 // slides. At v = 0.01 sliding is still a consistent piece (a ≈ 0.505 > μ, slip ≈ 0.005, a local
 // optimum) but sticking with a = 0, λ = (0, 0, 1) is cheaper: ½v² + ½Wc = 0.00505 against
-// ≈ 0.0075. A warm polish from the sliding tick must find the stick (and does not without the
-// slide → stick check, which shows the check is what finds it).
+// ≈ 0.0075. A warm polish from the sliding tick with the slide → stick check must find the stick
+// (and does not without it, the default, which shows the check is what finds it).
 TEST(QpccSolve, WarmPolishStopsASlipThatShouldStop) {
   Problem p(Dims{1, 1, 1});
   p.A << 1;

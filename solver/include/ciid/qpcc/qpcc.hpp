@@ -123,8 +123,9 @@ struct Settings {
   // After a polish that ends with sliding contacts, also polish the piece where they all stick and
   // keep the cheaper: the polish's own corrections never turn a slide into stick while the slide
   // stays consistent, so without this check a slip that should stop creeps on from tick to tick.
-  // Costs one more polish on ticks with sliding contacts.
-  bool polish_try_stick = true;
+  // Off by default: the extra polish costs up to its whole solve budget on ticks with sliding
+  // contacts (Panda nc = 4 warm median 9 -> 72 µs), and it did not make the sanding pad stop.
+  bool polish_try_stick = false;
   // Neighbourhood search after a solve: from the solution found, polish every piece that differs
   // in one contact's mode (sliding tried from several directions) and move to the best; repeat
   // while it improves. It finds the global optimum far more often (the problem is nonconvex) at
