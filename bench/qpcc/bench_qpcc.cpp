@@ -36,7 +36,7 @@ Sequence make_sequence(Eigen::Index na, Eigen::Index nc, Eigen::Index m, int tic
   return s;
 }
 
-bool g_polish = false;  // the solver's polish and cold neighbourhood search (off by default)
+bool g_polish = true;  // the polish (the default) and the cold neighbourhood search, or the ALM alone
 
 double pct(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
@@ -97,15 +97,18 @@ int main(int argc, char** argv) {
   for (bool polish : {true, false}) {
     g_polish = polish;
     std::printf("\n=== %s ===\n",
-                polish ? "polish on (+ cold neighbourhood search)" : "default settings (ALM only)");
+                polish ? "defaults (polish on) + explore_cold" : "ALM only (polish: false)");
     std::printf("QPCC solve (per tick of a slowly varying sequence of 500 problems)\n");
     for (bool warm : {false, true}) {
       report("go2 na=12 nc=4", 12, 4, 18, warm);
       report("panda na=7 nc=1", 7, 1, 6, warm);
       report("panda na=7 nc=4", 7, 4, 6, warm);
     }
-    // Random rows: nc = 16 gives 48 independent-looking contact rows on 15 velocities, sliding sets
-    // no real robot has; the patch problems spread the points over four rigid feet instead.
+    // Random rows: nc = 16 gives 48 independent contact rows on 15 velocities. Its solutions slide
+    // 8 contacts: 16 velocity rows on rank 15, so a piece at fixed sliding angles is empty except at
+    // angles consistent with the velocities, which the polish (fixed angles, Newton on a non-empty
+    // piece) cannot reach; the ALM gets NCP-feasible to 1e-8 but stops at max_iter (docs/qpcc.md).
+    // No robot has such rows; the patch problems spread the points over four rigid feet instead.
     std::printf("\nScaling with the number of contacts (na = 12, m = 18, warm, 200 ticks)\n");
     for (int nc : {1, 2, 4, 8, 16}) {
       char name[40];
