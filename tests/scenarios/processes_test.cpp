@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "sanding_metrics.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -95,13 +96,7 @@ nlohmann::json run_twice(const std::string& scenario) {
 TEST(ScenarioProcesses, FrankaSandingBetweenCiiddAndCiidSimWithinBoundsAndRepeatable) {
   const nlohmann::json s = run_twice("franka_sanding");
   EXPECT_EQ(s["ticks"].get<int>(), 7999);  // 8 s; the last tick has no simulator step after it here
-  // The simulator's force reached the trace: tracked to within 1 N of 20 N and of the prediction.
-  const auto& m = s["metrics"];
-  EXPECT_LT(m["force_rms"]["value"].get<double>(), 1.0);
-  EXPECT_LT(m["force_prediction_rms"]["value"].get<double>(), 1.0);
-  EXPECT_GT(m["touchdown_force_peak"]["value"].get<double>(), 15.0);  // the pad did land on the table
-  EXPECT_GE(m["slide_fraction"]["value"].get<double>(), 0.9);
-  EXPECT_GE(m["stick_fraction"]["value"].get<double>(), 0.9);
+  ciid::test::expect_sanding_metrics(s["metrics"]);
 }
 
 TEST(ScenarioProcesses, Go2JumpBetweenCiiddAndCiidSimWithinBoundsAndRepeatable) {

@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "sanding_metrics.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -88,14 +90,8 @@ TEST(ScenarioCan, FrankaSandingOverVcanWithinBoundsAndTheSimulatorsForceInTheTra
   // Over CAN the daemon runs the controller from tick 1 and the last two ticks have no simulator
   // step after them here.
   EXPECT_EQ(s["ticks"].get<int>(), 6497);
-  const auto& m = s["metrics"];
-  // The simulator's force came back over the base-state topic: tracked to within 1 N of the
-  // 20 N target and of the controller's prediction.
-  EXPECT_LT(m["force_rms"]["value"].get<double>(), 1.0);
-  EXPECT_LT(m["force_prediction_rms"]["value"].get<double>(), 1.0);
-  EXPECT_GT(m["touchdown_force_peak"]["value"].get<double>(), 15.0);  // the pad did land on the table
-  EXPECT_GE(m["slide_fraction"]["value"].get<double>(), 0.9);
-  EXPECT_GE(m["stick_fraction"]["value"].get<double>(), 0.9);
+  // The simulator's force came back over the base-state topic (CAN mode).
+  ciid::test::expect_sanding_metrics(s["metrics"]);
 }
 
 TEST(ScenarioCan, Go2JumpOverVcanWithinBounds) {
