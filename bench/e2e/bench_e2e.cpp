@@ -29,7 +29,8 @@ void run(benchmark::State& st, bool can) {
     return;
   }
   rt::Options o;
-  o.domain = 220 + static_cast<int>(getpid() % 20) + (can ? 1 : 0);
+  // DDS domain ids stop at 232: 220..231 (220 + pid % 11, +1 over CAN).
+  o.domain = 220 + static_cast<int>(getpid() % 11) + (can ? 1 : 0);
   o.seconds = seconds();
   o.can = can;
   rt::Figures f;
