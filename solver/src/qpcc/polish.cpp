@@ -322,6 +322,301 @@ double objective_of(Workspace& w, const Eigen::VectorXd& x) {
   return 0.5 * x.dot(w.prhs) - w.q0.dot(x);
 }
 
+// Free-angle Newton. A piece whose sliding contacts have more velocity rows than the velocity
+// space has rank (e.g. 8 sliding contacts of an unstructured contact set: 16 rows σ_N = 0,
+// d⊥·σ_T = 0 on 15 velocities) is empty at generic fixed angles: only angles that the velocities
+// dictate are consistent, so evaluate() fails and the Newton step on the angles (finite
+// differences at fixed angles) cannot move. Here the angles are unknowns next to the free
+// variables, u = (z, θ), x(u) = x0 + Z(θ) z (the friction law λ_T = −μ λ_N d(θ) kept exactly),
+// and min f(x(u)) s.t. c(u) = R(θ) x(u) − r = 0 (the velocity rows) is solved by Newton's method
+// on its KKT system (SQP with the exact Hessian of the Lagrangian: x(u) and the d⊥ rows are
+// bilinear in (λ_N, d), so their second derivatives are closed form). Each step is the
+// equality-constrained QP solved by the method of multipliers on one Cholesky factor, as in
+// solve_rows (redundant but consistent rows need nothing special). The result is stationary in
+// the angles by construction (dV/dθ = 0, checked by the caller). Starts at w.px_prev, w.ptheta;
+// on success leaves the piece's solution in w.px, w.ps, w.nu as evaluate() does.
+enum class FreeAngles { Converged, Changed, Failed };
+
+FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol,
+                             int& solves) {
+  constexpr int kMaxNewton = 25;
+  const Index na = w.dims.na, nc = w.dims.nc, n = w.px.size();
+  Index nz = 0, ng = 0;
+  Index ne = build_rows(p, w, nz, ng);
+  Index nt = 0;
+  for (Index j = 0; j < nc; ++j) w.pthidx[uz(j)] = has_angle(p, w, j) ? nz + nt++ : -1;
+  const Index nu = nz + nt;
+  if (nt == 0 || nu > n || ng == 0) return FreeAngles::Failed;
+  auto u = w.pu.head(nu);
+  for (Index z = 0; z < nz; ++z) u[z] = w.px_prev[w.pzprim[uz(z)]];
+  for (Index j = 0; j < nc; ++j)
+    if (w.pthidx[uz(j)] >= 0) u[w.pthidx[uz(j)]] = w.ptheta[j];
+  auto nu_v = w.pnu.head(ng);
+  nu_v.setZero();
+  const double eps = kProx * tol.base;
+  // The d⊥ row of an angled contact that is not held (−1 otherwise), as an index into the rows.
+  const auto perp_row = [&](Index j) -> Index {
+    return w.pcorner[uz(j)] == 0 ? w.prowg[uz(w.prow[uz(j)] + 3)] : -1;
+  };
+  // x(u), σ, row values and their Jacobian at u (rows rebuilt at the angles of u).
+  const auto eval_at = [&](const auto& uu) {
+    for (Index j = 0; j < nc; ++j)
+      if (w.pthidx[uz(j)] >= 0) w.ptheta[j] = uu[w.pthidx[uz(j)]];
+    ne = build_rows(p, w, nz, ng);
+    for (Index r = 0; r < ne; ++r) w.prowg[uz(r)] = -1;
+    for (Index g = 0; g < ng; ++g) w.prowg[uz(w.pgrow[uz(g)])] = g;
+    for (Index i = 0; i < n; ++i) {
+      const Index z = w.pzi[uz(i)];
+      w.px[i] = z >= 0 ? w.pzs[i] * uu[z] : w.px0[i];
+    }
+    w.ps = p.g;
+    w.ps.noalias() += w.G * w.px;
+    double cmax = 0;
+    for (Index g = 0; g < ng; ++g) {
+      const Index r = w.pgrow[uz(g)];
+      w.pcv[g] = w.R.row(r).dot(w.px) - w.rr[r];
+      cmax = std::max(cmax, std::abs(w.pcv[g]));
+    }
+    return cmax;
+  };
+  const auto objective_u = [&] { return objective_of(w, w.px); };
+  double cmax = eval_at(u);
+  double lm = 0;
+  for (int it = 0; it < kMaxNewton; ++it) {
+    if (solves >= st.polish_max_solves) return FreeAngles::Failed;
+    // J = ∂x/∂u.
+    auto J = w.pJ.leftCols(nu);
+    J.setZero();
+    for (Index i = 0; i < n; ++i)
+      if (w.pzi[uz(i)] >= 0) J(i, w.pzi[uz(i)]) = w.pzs[i];
+    for (Index j = 0; j < nc; ++j) {
+      const Index t = w.pthidx[uz(j)];
+      if (t < 0) continue;
+      const Index k = na + 3 * j;
+      const double mu = p.mu[j], ln = w.px[k + 2], co = std::cos(w.ptheta[j]), si = std::sin(w.ptheta[j]);
+      J(k, t) = mu * ln * si;  // ∂(−μ λ_N d)/∂θ = −μ λ_N d⊥
+      J(k + 1, t) = -mu * ln * co;
+    }
+    // out = rowᵀ J, using J's structure (one entry per row of x, two per angle column): the
+    // products with J cost O(n) per row instead of O(n·nu).
+    const auto times_j = [&](const auto& row, auto&& out) {
+      out.setZero();
+      for (Index i = 0; i < n; ++i)
+        if (w.pzi[uz(i)] >= 0) out[w.pzi[uz(i)]] += row[i] * w.pzs[i];
+      for (Index j = 0; j < nc; ++j) {
+        const Index t = w.pthidx[uz(j)], k = na + 3 * j;
+        if (t >= 0) out[t] += row[k] * J(k, t) + row[k + 1] * J(k + 1, t);
+      }
+    };
+    // Row Jacobian (in pA) and the gradient of f in u.
+    auto Jc = w.pA.topLeftCorner(ng, nu);
+    for (Index g = 0; g < ng; ++g) times_j(w.R.row(w.pgrow[uz(g)]), Jc.row(g));
+    for (Index j = 0; j < nc; ++j) {
+      const Index t = w.pthidx[uz(j)], g = t >= 0 ? perp_row(j) : -1;
+      if (g < 0) continue;
+      const double co = std::cos(w.ptheta[j]), si = std::sin(w.ptheta[j]);
+      Jc(g, t) -= co * w.ps[3 * j] + si * w.ps[3 * j + 1];  // ∂d⊥/∂θ = −d: minus the speed
+    }
+    w.pgf.noalias() = w.Q0 * w.px;
+    w.pgf -= w.q0;
+    auto gu = w.pgu.head(nu);
+    times_j(w.pgf, gu);
+    // KKT residual with the current multipliers.
+    w.pdu.head(nu) = gu;
+    w.pdu.head(nu).noalias() += Jc.transpose() * nu_v;
+    const double stat = inf_norm(w.pdu.head(nu));
+    const double gtol = tol.grad * std::max(inf_norm(w.px), 1e-300);
+    if (it > 0 && cmax <= tol.rows && stat <= gtol) {
+      // Converged: the multipliers of all rows, as solve_rows leaves them.
+      for (Index g = 0; g < ng; ++g) {
+        const Index r = w.pgrow[uz(g)];
+        w.nu[r] = nu_v[g];
+        w.pgf.noalias() += w.R.row(r).transpose() * nu_v[g];
+      }
+      for (Index r = 0; r < ne; ++r) {
+        const Index c = w.ppivot[uz(r)];
+        if (c >= 0) w.nu[r] = -w.pgf[c];
+      }
+      w.px_prev = w.px;
+      return FreeAngles::Converged;
+    }
+    // ∇x of the Lagrangian (velocity rows only: the eliminated ones hold identically in u).
+    w.prhs = w.pgf;
+    for (Index g = 0; g < ng; ++g) w.prhs.noalias() += w.R.row(w.pgrow[uz(g)]).transpose() * nu_v[g];
+    // Hessian of the Lagrangian in u: Jᵀ Q0 J plus the curvature of x(u) and of the d⊥ rows.
+    auto QJ = w.pQJ.leftCols(nu);
+    QJ.setZero();
+    for (Index i = 0; i < n; ++i)
+      if (w.pzi[uz(i)] >= 0) QJ.col(w.pzi[uz(i)]) += w.pzs[i] * w.Q0.col(i);
+    for (Index j = 0; j < nc; ++j) {
+      const Index t = w.pthidx[uz(j)], k = na + 3 * j;
+      if (t >= 0) QJ.col(t) = J(k, t) * w.Q0.col(k) + J(k + 1, t) * w.Q0.col(k + 1);
+    }
+    auto H = w.pHu.topLeftCorner(nu, nu);
+    H.setZero();
+    for (Index i = 0; i < n; ++i)
+      if (w.pzi[uz(i)] >= 0) H.row(w.pzi[uz(i)]) += w.pzs[i] * QJ.row(i);
+    for (Index j = 0; j < nc; ++j) {
+      const Index t = w.pthidx[uz(j)], k = na + 3 * j;
+      if (t >= 0) H.row(t) = J(k, t) * QJ.row(k) + J(k + 1, t) * QJ.row(k + 1);
+    }
+    for (Index j = 0; j < nc; ++j) {
+      const Index t = w.pthidx[uz(j)];
+      if (t < 0) continue;
+      const Index k = na + 3 * j, zn = w.pzi[uz(k + 2)];
+      const double mu = p.mu[j], ln = w.px[k + 2], co = std::cos(w.ptheta[j]), si = std::sin(w.ptheta[j]);
+      const double gd = co * w.prhs[k] + si * w.prhs[k + 1], gp = -si * w.prhs[k] + co * w.prhs[k + 1];
+      H(t, t) += mu * ln * gd;  // ∂²(−μ λ_N d)/∂θ² = μ λ_N d
+      H(t, zn) -= mu * gp;      // ∂²(−μ λ_N d)/∂θ∂λ_N = −μ d⊥
+      H(zn, t) -= mu * gp;
+      const Index g = perp_row(j);
+      if (g < 0) continue;
+      // d⊥(θ)·σ_T(x(u)): cross terms −ν dᵀ G_T J in row and column θ, and −ν d⊥·σ_T at (θ, θ).
+      auto wv = w.pwv.head(nu);
+      w.pgf = (co * w.G.row(3 * j) + si * w.G.row(3 * j + 1)).transpose();  // pgf is free here
+      times_j(w.pgf, wv);
+      const double nv = nu_v[g];
+      H.row(t) -= nv * wv.transpose();
+      H.col(t) -= nv * wv;
+      H(t, t) -= nv * w.pcv[g];
+    }
+    // The step: min ½δᵀHδ + guᵀδ s.t. Jc δ + c = 0, by the method of multipliers on one factor of
+    // H + Jcᵀ diag(ρ) Jc + εI (shifted when H is not positive definite on the rows' null space).
+    for (Index g = 0; g < ng; ++g) {
+      const double nrm = Jc.row(g).squaredNorm();
+      w.rho_r[g] = nrm > 0 ? kRowPenalty * tol.base / nrm : 0;
+    }
+    auto Kr = w.Kp.topLeftCorner(nu, nu);
+    // Levenberg–Marquardt shift: kept from step to step, lowered after full steps, raised after
+    // short ones or when the factor fails (H indefinite on the rows' null space).
+    double shift = std::max(eps, lm);
+    bool factored = false;
+    for (int attempt = 0; attempt < 12 && !factored; ++attempt) {
+      Kr = H;
+      Kr.diagonal().array() += shift;
+      w.Rs.topLeftCorner(ng, nu) = w.rho_r.head(ng).cwiseSqrt().asDiagonal() * Jc;
+      Kr.noalias() += w.Rs.topLeftCorner(ng, nu).transpose() * w.Rs.topLeftCorner(ng, nu);
+      Eigen::Ref<Eigen::MatrixXd> kref = w.Kp.topLeftCorner(nu, nu);
+      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(kref);
+      factored = llt.info() == Eigen::Success;
+      if (!factored) shift = std::max(10 * shift, 1e-8 * tol.base);
+    }
+    lm = shift;
+    ++solves;
+    if (!factored) return FreeAngles::Failed;
+    Eigen::Ref<Eigen::MatrixXd> kref = w.Kp.topLeftCorner(nu, nu);
+    auto du = w.pdu.head(nu);
+    auto qn = w.pgn.head(ng);
+    auto res = w.pres.head(ng);
+    // min ½δᵀHδ + with_grad·guᵀδ s.t. Jc δ + c = 0 (c = w.pcv), multipliers q from their start.
+    const auto step_qp = [&](bool with_grad, auto&& d, auto&& q) {
+      for (int mi = 0; mi < kMaxMultiplierIter; ++mi) {
+        res = w.rho_r.head(ng).cwiseProduct(w.pcv.head(ng)) + q;
+        if (with_grad) {
+          d = -gu;
+        } else {
+          d.setZero();
+        }
+        d.noalias() -= Jc.transpose() * res;
+        kref.triangularView<Eigen::Lower>().solveInPlace(d);
+        kref.triangularView<Eigen::Lower>().transpose().solveInPlace(d);
+        res = w.pcv.head(ng);
+        res.noalias() += Jc * d;
+        q += w.rho_r.head(ng).cwiseProduct(res);
+        if (inf_norm(res) <= 0.01 * tol.rows + 1e-3 * inf_norm(w.pcv.head(ng))) break;
+      }
+    };
+    qn = nu_v;
+    step_qp(true, du, qn);
+    if (!du.allFinite()) return FreeAngles::Failed;
+    // At most a quarter turn per step; backtracking on the merit f + M‖c‖₁.
+    double longest = 0;
+    for (Index t = nz; t < nu; ++t) longest = std::max(longest, std::abs(du[t]));
+    if (longest > 0.5) du *= 0.5 / longest, longest = 0.5;
+    const double big_m = 2 * inf_norm(qn) + 1e-12;
+    const double phi0 = objective_u() + big_m * w.pcv.head(ng).lpNorm<1>();
+    auto u0 = w.pzp.head(nu);
+    u0 = u;
+    // The piece ends where a sliding contact stops (speed 0: held on the cone's boundary, then
+    // possibly sticking) or lifts (λ_N = 0: breaking); the manifold is singular there (d is
+    // undefined at zero speed), so a step that crosses is cut at the crossing and the contact's
+    // mode changed, for the caller's active set to go on from.
+    for (Index j = 0; j < nc; ++j) {
+      const Index k = na + 3 * j;
+      const double co = std::cos(w.ptheta[j]), si = std::sin(w.ptheta[j]);
+      w.pgrad0[j] =
+          w.pthidx[uz(j)] >= 0 && w.pcorner[uz(j)] == 0 ? co * w.ps[3 * j] + si * w.ps[3 * j + 1] : 0;
+      w.pgrad[j] = w.pmodes[uz(j)] == Mode::Slide ? w.px[k + 2] : 0;
+    }
+    double tstep = 1;
+    bool accepted = false;
+    // u = u0 + t du, then second-order corrections back onto the rows (curved: the angles turn
+    // the friction and the d⊥ rows), so that the merit does not reject a long step along the
+    // piece. Returns the merit there.
+    const auto trial = [&](double t) {
+      u = u0 + t * du;
+      cmax = eval_at(u);
+      double phi = objective_u() + big_m * w.pcv.head(ng).lpNorm<1>();
+      for (int soc = 0; soc < 3 && cmax > tol.rows && phi > phi0; ++soc) {
+        auto dc = w.pwv.head(nu);
+        auto qc = w.pc.head(ng);
+        qc.setZero();
+        step_qp(false, dc, qc);
+        if (!dc.allFinite()) break;
+        u += dc;
+        cmax = eval_at(u);
+        phi = objective_u() + big_m * w.pcv.head(ng).lpNorm<1>();
+      }
+      return phi;
+    };
+    const double phi_tol = 1e-12 * (1 + std::abs(phi0));
+    for (int ls = 0; ls < 24; ++ls, tstep *= 0.5) {
+      double phi = trial(tstep);
+      double tcross = 2;
+      Index jcross = -1;
+      bool speed_cross = false;
+      for (Index j = 0; j < nc; ++j) {
+        const Index k = na + 3 * j;
+        if (w.pgrad0[j] > 0) {
+          const double sp = std::cos(w.ptheta[j]) * w.ps[3 * j] + std::sin(w.ptheta[j]) * w.ps[3 * j + 1];
+          if (sp < 0) {
+            const double tc = tstep * w.pgrad0[j] / (w.pgrad0[j] - sp);
+            if (tc < tcross) tcross = tc, jcross = j, speed_cross = true;
+          }
+        }
+        if (w.pgrad[j] > 0 && w.px[k + 2] < 0) {
+          const double tc = tstep * w.pgrad[j] / (w.pgrad[j] - w.px[k + 2]);
+          if (tc < tcross) tcross = tc, jcross = j, speed_cross = false;
+        }
+      }
+      if (jcross >= 0) {
+        // Cut at the crossing; taken only if the merit falls there too.
+        phi = trial(tcross);
+        if (phi > phi0 + phi_tol && cmax > tol.rows) {
+          tstep = 2 * tcross;  // halved next
+          continue;
+        }
+        if (speed_cross) {
+          w.pcorner[uz(jcross)] = 1;
+        } else {
+          w.pmodes[uz(jcross)] = Mode::Break;
+          w.pcorner[uz(jcross)] = 0;
+        }
+        w.px_prev = w.px;
+        return FreeAngles::Changed;
+      }
+      if (phi <= phi0 + phi_tol || cmax <= tol.rows) {
+        accepted = true;
+        break;
+      }
+    }
+    if (!accepted) return FreeAngles::Failed;
+    lm = tstep >= 1 ? (lm > 1e-6 * tol.base ? lm / 10 : 0.0) : std::max(10 * lm, 1e-6 * tol.base);
+    nu_v = qn;
+  }
+  return FreeAngles::Failed;
+}
+
 // Active-set corrections; returns how many were made. Primal ones (an inequality of the piece
 // violated) always; dual ones (a held inequality whose multiplier has the wrong sign, so that
 // releasing it lowers the objective) only when `dual`, i.e. once the angles are stationary: a
@@ -703,7 +998,16 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
   int early_sticks = static_cast<int>(w.dims.nc);
   while (out.solves < st.polish_max_solves) {
     if (!evaluated) {
-      if (!evaluate(p, w, tol, out.solves)) {
+      bool ok = evaluate(p, w, tol, out.solves);
+      if (!ok && w.pfree_angles && !w.psearch && any_angle(p, w)) {
+        // Empty at these angles: let the sliding directions follow the velocities.
+        w.ptheta0 = w.ptheta;
+        const FreeAngles fa = free_angle_newton(p, st, w, tol, out.solves);
+        if (fa == FreeAngles::Changed) continue;
+        ok = fa == FreeAngles::Converged;
+        if (!ok) w.ptheta = w.ptheta0;
+      }
+      if (!ok) {
         // An inconsistent piece (more independent rows than unknowns, e.g. a guess with most
         // actuators at bounds): drop the actuator bounds once, the primal corrections then add
         // back the violated ones one by one (tying one to the angles when there is no room).

@@ -115,6 +115,11 @@ void init(const Problem& problem, Workspace& w, Results& r) {
   w.ptied = w.btied = -1;
   w.ptied_sign = w.btied_sign = 0;
   w.pH.setZero(d.nc, d.nc);
+  for (Eigen::MatrixXd* m : {&w.pJ, &w.pQJ, &w.pHu}) m->setZero(n, n);
+  for (Eigen::VectorXd* v : {&w.pu, &w.pdu, &w.pgu, &w.pwv}) v->setZero(n);
+  for (Eigen::VectorXd* v : {&w.pcv, &w.pnu}) v->setZero(nrow);
+  w.pthidx.assign(static_cast<std::size_t>(d.nc), -1);
+  w.prowg.assign(static_cast<std::size_t>(nrow), -1);
   w.bx.setZero(n);
   w.by.setZero(n);
   w.bs.setZero(n3);

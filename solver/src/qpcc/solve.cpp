@@ -212,6 +212,9 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   };
 
   // A warm start whose active set still holds needs no iteration at all.
+  // (Its start, the previous solution, is on the previous tick's NCP set: sliding directions may
+  // follow the velocities.)
+  w.pfree_angles = true;
   if (st.polish && warm_entry && w.polish_valid && try_polish()) return finish(Status::Solved, true);
 
   w.GtG.noalias() = w.G.transpose() * w.G;
@@ -301,6 +304,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   bool stop = false;
   // Polish attempts from the iterate once its active set has been stable for a while.
   int stable = 0, next_polish = std::max(1, st.polish_stable_iter);
+  bool free_tried = false;
   while (!stop) {
     // Scale of the gradient terms for the relative inner tolerance (fixed within the inner loop).
     const double dscale =
@@ -349,12 +353,19 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
       ++inner;
       ++total;
       if (!std::isfinite(primal) || !std::isfinite(dual)) return fail(Status::NumericalFailure);
-      if (st.polish && stable >= next_polish) {
-        detail::guess_from_iterate(p, w);
-        if (try_polish()) return finish(Status::Solved, true);
-        next_polish *= 2;
-      }
       const double xs = std::max(inf_norm(x), inf_norm(xh)), ss = std::max(inf_norm(s), inf_norm(sh));
+      // Sliding directions free in the polish only once the iterate is (nearly) on the NCP set:
+      // then it refines the point the augmented Lagrangian has found (whose dual residual may
+      // stall there, docs/qpcc.md); from an early iterate it would settle for the first piece's
+      // local optimum where the iteration would have gone on to a better one.
+      const bool near = px <= 1e-6 * (1 + xs) && ps <= 1e-6 * (1 + ss);
+      if (st.polish && (stable >= next_polish || (near && !free_tried))) {
+        detail::guess_from_iterate(p, w);
+        w.pfree_angles = near;
+        free_tried |= near;
+        if (try_polish()) return finish(Status::Solved, true);
+        if (stable >= next_polish) next_polish *= 2;
+      }
       const bool primal_ok = px <= st.eps_abs + st.eps_rel * xs && ps <= st.eps_abs + st.eps_rel * ss;
       if (primal_ok) {
         // The dual tolerance is relative to the largest gradient term at x.

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "alloc_counter.hpp"
@@ -453,6 +454,72 @@ TEST(QpccSolve, PolishedWarmStartMatchesTheAlmAndSkipsItsIterations) {
   EXPECT_GE(polished, 190);
   EXPECT_GE(zero_iter, 150);
   EXPECT_GE(compared, 150);
+}
+
+// Sixteen unstructured contacts (the bench's "random nc=16" sequence, na = 12, m = 18): 48
+// contact rows on 15 velocities. The optimum slides about ten contacts, i.e. 20 velocity rows on a
+// velocity space of rank 15, so a piece at fixed sliding angles is empty except at the angles
+// the velocities dictate: the polish must let the directions follow the velocities. Before it
+// did, no tick was solved (the ALM stops at max_iter with its dual residual creeping). Asserted
+// after the first ticks (cold and the first warm ones may still stop at max_iter): solved,
+// NCP-feasible, the directions stationary, never worse than the ALM alone where that is
+// NCP-feasible, and no allocation.
+TEST(QpccSolve, SixteenUnstructuredContactsAreSolvedWarm) {
+  for (const unsigned seed : {1234u, 1u}) {
+    std::mt19937 rng(seed);
+    const Problem base = test::random_problem(rng, 12, 16, 18, true);
+    Solver solver(base.dims()), alm(base.dims());
+    solver.problem = base;
+    alm.problem = base;
+    alm.settings.polish = false;
+    constexpr int kTicks = 40, kFirst = 10;
+    int solved = 0, compared = 0;
+    std::size_t allocations = 0;
+    for (int k = 0; k < kTicks; ++k) {
+      // The bench's sequence (bench/qpcc/bench_qpcc.cpp, make_sequence).
+      solver.problem.b = base.b * (1 + 0.02 * std::sin(0.01 * k));
+      solver.problem.g = base.g;
+      solver.problem.g.array() += 0.005 * std::sin(0.02 * k);
+      alm.problem.b = solver.problem.b;
+      alm.problem.g = solver.problem.g;
+      alm.solve();
+      Status st;
+      if (k >= kFirst) {
+        ciid::test::AllocationScope scope;
+        Eigen::internal::set_is_malloc_allowed(false);
+        st = solver.solve();
+        Eigen::internal::set_is_malloc_allowed(true);
+        allocations += scope.count();
+      } else {
+        st = solver.solve();
+      }
+      if (k < kFirst) continue;
+      const Results& r = solver.results;
+      EXPECT_EQ(st, Status::Solved) << "seed " << seed << " tick " << k;
+      if (st != Status::Solved) continue;
+      ++solved;
+      const double scale = 1 + r.lambda_c.lpNorm<Eigen::Infinity>() * (1 + r.sigma.lpNorm<Eigen::Infinity>());
+      EXPECT_LE(r.complementarity, 1e-6 * scale) << "seed " << seed << " tick " << k;
+      int sliding = 0;
+      for (const Mode m : r.modes) sliding += m == Mode::Slide;
+      // Seed 1234 is the degenerate case (≥ 8 sliding: ≥ 16 velocity rows on rank 15), seed 1 a
+      // second instance (5 sliding).
+      EXPECT_GE(sliding, seed == 1234u ? 8 : 5) << "seed " << seed << " tick " << k;
+      // Independent check of the objective at the returned impulses.
+      VectorXd x(12 + 48);
+      x << r.lambda_a, r.lambda_c;
+      EXPECT_NEAR(r.objective, test::objective(solver.problem, x), 1e-9 * (1 + std::abs(r.objective)));
+      if (alm.results.complementarity <= 1e-6 * (1 + alm.results.lambda_c.lpNorm<Eigen::Infinity>())) {
+        ++compared;
+        EXPECT_LE(r.objective, alm.results.objective + 1e-6 * (1 + std::abs(alm.results.objective)))
+            << "seed " << seed << " tick " << k;
+      }
+    }
+    std::printf("seed %u: %d/%d solved after tick %d, %d compared with a feasible ALM point\n", seed, solved,
+                kTicks - kFirst, kFirst, compared);
+    EXPECT_EQ(allocations, 0u);
+    EXPECT_GE(compared, 1) << "seed " << seed;
+  }
 }
 
 }  // namespace

@@ -204,10 +204,19 @@ struct Workspace {
   Eigen::Index ptied = -1;
   signed char ptied_sign = 0;
   Eigen::VectorXd pdh, pv;  // nc: ∇θ of the tied actuator's value, scratch
+  // Free-angle Newton (a piece whose sliding directions must follow the velocities, polish.cpp):
+  // unknowns u = (z, θ) (nz + angles ≤ n), J = ∂x/∂u, Q0 J, the Lagrangian's Hessian in u.
+  Eigen::MatrixXd pJ, pQJ, pHu;             // n × n (n × nu, n × nu, nu × nu used)
+  Eigen::VectorXd pu, pdu, pgu, pwv;        // n (nu used): u, step, ∇u f, scratch row
+  Eigen::VectorXd pcv, pnu;                 // na + 5nc: row values, multipliers of the step
+  std::vector<Eigen::Index> pthidx, prowg;  // nc: angle's index in u (−1 none); rows: index in pgrow
   // Set during the neighbourhood search only: its polishes may also tie a bound to the angles and
   // release the bounds of an inconsistent piece (the polishes of a plain solve fail fast there and
   // let the augmented Lagrangian go on, which more often ends solved).
   bool psearch = false;
+  // The polish may free the sliding directions of a piece that is empty at fixed angles (set by
+  // solve(): for the warm start and for nearly NCP-feasible iterates of the augmented Lagrangian).
+  bool pfree_angles = false;
   // Best solution of the neighbourhood search.
   Eigen::VectorXd bx, by, bs, bys, btheta;
   std::vector<Mode> bmodes;
