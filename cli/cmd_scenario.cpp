@@ -227,6 +227,8 @@ struct SimSample {
   // first tick had tasks, which over CAN it has not (tick 0 runs no controller).
   std::uint32_t n_tasks = 0;
   std::array<std::array<double, msg::TASK_VALUES>, msg::MAX_TASKS> task_target{}, task_measured{};
+  // When this command received the tick's trace (steady clock, s): the wall time each phase cost.
+  double arrival_s = 0.0;
 };
 
 // The daemon's trace as it arrives (listener thread): the script's feedback and the simulator's
@@ -266,6 +268,7 @@ struct TraceFeed {
     }
     s.fn = s.fz = f.z();
     s.ft = f.head<2>().norm();
+    s.arrival_s = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
     s.n_tasks = std::min<std::uint32_t>(t.n_tasks(), msg::MAX_TASKS);
     for (std::size_t k = 0; k < s.n_tasks; ++k)
       for (std::size_t v = 0; v < msg::TASK_VALUES; ++v) {
@@ -306,26 +309,48 @@ std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller
   phases.reserve(static_cast<std::size_t>(steps));
   msg::TaskTargets m{};
   long observed = -1;  // ticks observed by the script
+  // The contact streak of the current `until: contact` phase as the script counts it
+  // (TargetScript::observe: consecutive ticks of the phase at or above its threshold). The phase can
+  // end at tick k only once the streak over ticks up to k - 1 reaches contact_ticks, so with the
+  // streak s known up to tick `observed`, ticks up to observed + contact_ticks - s can be sent
+  // before their feedback arrived and the run is the same as one tick at a time (in the QEMU guest
+  // a round trip per tick doubled the cost of a tick).
+  int streak = 0, cur_phase = -1;
+  long phase_tick = 0;
+  auto need_observed = [&](long k) {
+    if (!script.needs_observations()) return k - kLead;
+    const scenario::Phase& p = sc.phases[static_cast<std::size_t>(script.phase())];
+    return std::max(k - kLead, std::min(k - 1, k - static_cast<long>(p.contact_ticks) + streak));
+  };
   for (long k = 0; k < steps; ++k) {
     {
       std::unique_lock<std::mutex> l(feed.m);
-      const long need = script.needs_observations() ? k - 1 : k - kLead;
-      while (!abort.load() && (observed < need || !feed.predicted.empty())) {
+      while (!abort.load() && (observed < need_observed(k) || !feed.predicted.empty())) {
         while (!feed.predicted.empty()) {
           const auto [tick, ok, fn] = feed.predicted.front();
           feed.predicted.pop_front();
           if (tick > observed) {
             script.observe(tick, ok, fn);
+            if (cur_phase >= 0 && tick >= phase_tick) {
+              const double thr = sc.phases[static_cast<std::size_t>(cur_phase)].contact_threshold;
+              streak = ok && fn >= thr ? streak + 1 : 0;
+            }
             observed = tick;
           }
         }
-        if (observed < need && !feed.cv.wait_for(l, std::chrono::seconds(120),
-                                                 [&] { return !feed.predicted.empty() || abort.load(); }))
+        if (observed < need_observed(k) && !feed.cv.wait_for(l, std::chrono::seconds(120), [&] {
+              return !feed.predicted.empty() || abort.load();
+            }))
           throw ConfigError(sc.file.string(), "", "the daemon's trace stopped (see ciidd.log)");
       }
     }
     if (abort.load()) break;
     script.update(k, static_cast<double>(k) * dt, state);
+    if (script.phase() != cur_phase) {  // TargetScript::start_phase: the streak starts again
+      cur_phase = script.phase();
+      phase_tick = k;
+      streak = 0;
+    }
     phases.push_back(script.phase());
     std::vector<double> w;  // the weight scales the script gave this tick (for the trace)
     for (const control::TaskTarget& x : script.targets()) w.push_back(x.weight_scale);
@@ -615,6 +640,53 @@ fs::path can_daemon_template(const scenario::Scenario& sc, const std::string& gi
   return v;
 }
 
+// --can: the daemon config's `scenario_controller_set` (dotted keys of the controller config, as in a
+// scenario's controller.set; list elements by name) changes the daemon's controller over CAN only,
+// written as controller_can.yaml; the key is removed, ciidd never sees it. Every key must exist.
+fs::path can_controller_file(YAML::Node& d, const fs::path& dtemplate, const fs::path& controller,
+                             const fs::path& out) {
+  const YAML::Node set = d["scenario_controller_set"];
+  if (!set) return fs::absolute(controller);
+  const std::string f = dtemplate.string();
+  if (!set.IsMap())
+    throw ConfigError(f, "scenario_controller_set", "expected a map of dotted keys to values");
+  YAML::Node ctrl = YAML::LoadFile(controller.string());
+  for (const auto& kv : set) {
+    const std::string key = kv.first.as<std::string>();
+    const std::string where = "scenario_controller_set." + key;
+    YAML::Node node = ctrl;
+    std::stringstream ks(key);
+    std::vector<std::string> parts;
+    for (std::string part; std::getline(ks, part, '.');) parts.push_back(part);
+    for (std::size_t i = 0; i < parts.size(); ++i) {
+      YAML::Node next;
+      if (node.IsSequence()) {
+        for (std::size_t k = 0; k < node.size(); ++k)
+          if (node[k].IsMap() && node[k]["name"] && node[k]["name"].as<std::string>() == parts[i])
+            next = node[k];
+      } else if (node.IsMap() && node[parts[i]]) {
+        next = node[parts[i]];
+      }
+      if (!next.IsDefined() || next.IsNull())
+        throw ConfigError(f, where, "no '" + parts[i] + "' in " + controller.string());
+      if (i + 1 == parts.size()) {
+        if (node.IsMap())
+          node[parts[i]] = kv.second;
+        else
+          throw ConfigError(f, where, "a whole list element cannot be replaced");
+      } else {
+        node.reset(next);
+      }
+    }
+  }
+  d.remove("scenario_controller_set");
+  const fs::path file = fs::absolute(out / "controller_can.yaml");
+  std::ofstream(file) << "# generated by ciid scenario --can from " << controller.string() << " and " << f
+                      << " (scenario_controller_set)\n"
+                      << YAML::Dump(ctrl) << "\n";
+  return file;
+}
+
 // Runs the scenario between the ciidd and ciid-sim processes (lockstep over DDS, a domain of their
 // own; with `can` the motors on vcan), records the daemon's trace with `ciid record` and streams
 // the script's targets, each stamped with its tick, to the daemon, which waits for them
@@ -633,7 +705,7 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
     return fs::path(rel).is_absolute() ? rel : fs::weakly_canonical(base / rel).string();
   };
   d["robot"]["model"] = absol(d["robot"]["model"].as<std::string>());
-  d["controller"]["file"] = fs::absolute(sc.controller_file).string();
+  d["controller"]["file"] = can_controller_file(d, dtemplate, sc.controller_file, out).string();
   d["lockstep"]["enabled"] = true;
   d["lockstep"]["trace_readers"] = 2;  // ciid record and this command (the script's feedback)
   d["lockstep"]["wait_for_targets"] = true;
@@ -643,6 +715,9 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   // with the simulator); 50 ms of damping is enough there and keeps the stop within
   // shutdown.timeout_s on a slow machine (the QEMU guest takes ~60 ms a tick).
   d["safety"]["damping_time_s"] = 0.05;
+  // Those 50 ticks cost up to 5 s of wall time in the guest (a Go2 tick over CAN took 25-100 ms
+  // there): a 5 s shutdown timeout then fired, and ciidd exited 1 with its motors on.
+  d["shutdown"]["timeout_s"] = 60.0;
   // 220..231: clear of the integration tests' 100..219 (DDS domain ids end at 232).
   const int domain = 220 + static_cast<int>(getpid() % 12);
   d["dds"]["domain"] = domain;
@@ -681,9 +756,10 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
             {"--config", fs::absolute(dfile).string(), "--set", "dds.domain=" + std::to_string(domain)},
             out / "ciidd.log", domain);
   std::error_code ec;
-  const pid_t record =
-      spawn(fs::read_symlink("/proc/self/exe", ec),
-            {"record", "--duration", dur.str(), "--out", rec.string()}, out / "record.log", domain);
+  // --wait: ciidd publishes its trace only once configured, which takes seconds in the QEMU guest.
+  const pid_t record = spawn(fs::read_symlink("/proc/self/exe", ec),
+                             {"record", "--duration", dur.str(), "--out", rec.string(), "--wait", "120"},
+                             out / "record.log", domain);
   if (!quiet)
     std::cerr << "ciid scenario: ciid-sim, ciidd and ciid record running on DDS domain " << domain
               << (can ? ", the motors on CAN (" + buses.string() + ")" : std::string()) << "\n";
@@ -751,7 +827,7 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   part.reset();
   if (!d_done) {
     kill(daemon, SIGTERM);
-    rc_d = wait_child(daemon, std::chrono::seconds(60));
+    rc_d = wait_child(daemon, std::chrono::seconds(90));  // > shutdown.timeout_s
   }
   if (!s_done) {
     kill(sim, SIGTERM);
@@ -781,11 +857,38 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
     extra.sim = feed.sim;
   }
   const scenario::Trace tr = convert(read_record_csv(rec), c, joints, sc.track_frame, extra);
+  // Wall time per phase (from the arrival of each tick's trace): where a slow run's time went.
+  nlohmann::json phase_wall = nlohmann::json::object();
+  {
+    std::map<int, std::pair<double, long>> by_phase;  // phase → (seconds, ticks)
+    double prev = -1.0;
+    for (const auto& [tick, smp] : extra.sim) {
+      const int ph = tick >= 0 && static_cast<std::size_t>(tick) < extra.phases.size()
+                         ? extra.phases[static_cast<std::size_t>(tick)]
+                         : -1;
+      if (prev >= 0.0 && ph >= 0) {
+        by_phase[ph].first += smp.arrival_s - prev;
+        ++by_phase[ph].second;
+      }
+      prev = smp.arrival_s;
+    }
+    for (const auto& [ph, v] : by_phase) {
+      const std::string name = static_cast<std::size_t>(ph) < sc.phases.size()
+                                   ? sc.phases[static_cast<std::size_t>(ph)].name
+                                   : "?";
+      phase_wall[name] = {
+          {"wall_s", v.first},
+          {"ticks", v.second},
+          {"ms_per_tick", v.second > 0 ? 1e3 * v.first / static_cast<double>(v.second) : 0.0}};
+    }
+  }
+  std::ofstream(out / "wall_time_by_phase.json") << phase_wall.dump(2) << "\n";  // also when a bound throws
   tr.write_csv(out / "trace.csv");
   nlohmann::json s = scenario::summarize(
       sc, tr, can ? "process lockstep over CAN (ciidd + ciid-sim)" : "process lockstep (ciidd + ciid-sim)",
       true);
   s["wall_time_s"] = wall;
+  s["wall_time_by_phase"] = phase_wall;
   s["processes"] = {{"dds_domain", domain},
                     {"ciidd_exit", rc_d},
                     {"ciid_sim_exit", rc_s},
