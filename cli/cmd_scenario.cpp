@@ -290,7 +290,7 @@ std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller
                                std::vector<std::vector<double>>& weights) {
   constexpr long kLead = 8;  // < KEEP_LAST 10 of the schedule topic: nothing is overwritten in flight
   tr::PublisherOptions po;
-  po.topic = tr::TopicSpec{"ciid/target_schedule", tr::QosClass::diagnostics};
+  po.topic = tr::kTargetScheduleTopic;
   // The initial state (the scene's), for the script's first hold; ready before the daemon's tick 0.
   const sim::Scene scene = sim::load_scene(sc.scene_file);
   const std::unique_ptr<sim::Simulator> sim0 = sim::make_simulator(scene);

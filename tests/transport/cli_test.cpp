@@ -169,9 +169,7 @@ TEST(Cli, TargetFromOptionsAndStreamedWaypoints) {
 
 // --at-tick and tick-stamped waypoints go on rt/ciid/target_schedule, every one kept and in order
 // (more than the topic's KEEP_LAST 10 at once), each stamped with its daemon tick.
-// Disabled: failed once in a fresh-clone CI (the first --at-tick sample never arrived; a discovery race
-// like the trace one), passed in the other; to be made robust next session.
-TEST(Cli, DISABLED_ScheduledTargetsCarryTheirTick) {
+TEST(Cli, ScheduledTargetsCarryTheirTick) {
   tr::Participant p(options());
   tr::SubscriberOptions<msg::TaskTargets> so;
   so.topic = tr::kTargetScheduleTopic;

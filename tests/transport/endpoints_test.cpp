@@ -174,6 +174,35 @@ TEST(Endpoints, PublishGoesThroughThePublisherThreadInOrder) {
   EXPECT_EQ(sub.counters().lost, 0u);
 }
 
+// The schedule topic's class: samples written before the reader matched the writer still arrive,
+// in order (a VOLATILE reader matching late acknowledges them without delivering them).
+TEST(Endpoints, QueuedSamplesWrittenBeforeTheReaderMatchedStillArrive) {
+  EXPECT_EQ(tr::kTargetScheduleTopic.qos, tr::QosClass::queued);
+  tr::Participant a(options("a"));
+  tr::Participant b(options("b"));
+  const tr::TopicSpec topic{"ciid/queued_late_reader", tr::QosClass::queued};
+  tr::Publisher<msg::TaskTargets> pub(a, tr::PublisherOptions{topic});
+  msg::TaskTargets t;
+  constexpr std::uint64_t kWritten = 8;  // fewer than the history's 10: all are kept
+  for (std::uint64_t seq = 1; seq <= kWritten; ++seq) {
+    t.header().seq(seq);
+    t.apply_at_tick(100 * seq);
+    ASSERT_TRUE(pub.write(t));
+  }
+  tr::SubscriberOptions<msg::TaskTargets> sub_options;
+  sub_options.topic = topic;
+  sub_options.queue = true;
+  tr::Subscriber<msg::TaskTargets> sub(b, sub_options);
+  ASSERT_TRUE(sub.wait_for_accepted(kWritten, 10s));
+  std::uint64_t expect = 1;
+  while (sub.pop(t)) {
+    EXPECT_EQ(t.header().seq(), expect);
+    EXPECT_EQ(t.apply_at_tick(), 100 * expect);
+    ++expect;
+  }
+  EXPECT_EQ(expect, kWritten + 1);
+}
+
 TEST(Endpoints, ProfileErrorsNameFileAndKey) {
   tr::ParticipantOptions o = options("bad");
   o.profile_file = "/nonexistent/profile.xml";

@@ -95,6 +95,11 @@ Qos class_qos(Qos q, QosClass c, int stream_depth, bool data_sharing) {
       q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
       q.history().depth = kDiagnosticsDepth;
       break;
+    case QosClass::queued:
+      q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+      q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().depth = kDiagnosticsDepth;
+      break;
   }
   q.resource_limits().max_samples = q.history().depth;
   q.resource_limits().max_instances = 1;

@@ -37,6 +37,8 @@ enum class QosClass {
   stream,       // 1 kHz data: BEST_EFFORT, VOLATILE, KEEP_LAST, DEADLINE, LIVELINESS
   latched,      // targets and mode requests: RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 1
   diagnostics,  // 10-100 Hz statistics: RELIABLE, VOLATILE, KEEP_LAST 10
+  queued,       // every sample counts, also those written before discovery ended: RELIABLE,
+                // TRANSIENT_LOCAL, KEEP_LAST 10
 };
 
 // A topic: name below the ROS 2 "rt/" prefix and namespace, and its delivery class.
@@ -79,7 +81,9 @@ struct TopicOf<msg::Diagnostics> {
 // Targets for a future tick (TaskTargets.apply_at_tick): reliable, in order, every sample kept
 // (KEEP_LAST 10, so a sender keeps fewer than 10 unacknowledged samples in flight); the daemon
 // holds them in its target queue until their tick (docs/daemon.md "Scheduled targets").
-inline constexpr TopicSpec kTargetScheduleTopic{"ciid/target_schedule", QosClass::diagnostics};
+// TRANSIENT_LOCAL because a writer may see the reader before the reader sees the writer: a VOLATILE
+// reader then acknowledges the samples written meanwhile without delivering them.
+inline constexpr TopicSpec kTargetScheduleTopic{"ciid/target_schedule", QosClass::queued};
 
 // Full DDS topic name: "rt/" + (ns.empty() ? "" : ns + "/") + name.
 std::string full_topic_name(std::string_view ns, std::string_view name);
