@@ -55,7 +55,6 @@ struct TargetArgs {
   TargetSpec one;
   std::string file, waypoints;
   std::optional<std::uint64_t> at_tick;  // --at-tick: scheduled, not immediate
-  std::uint64_t at_tick_value = 0;
 };
 
 // One sample to send: when (seconds from start, for time-stamped waypoints) or at which daemon
@@ -312,15 +311,18 @@ void add_target_command(CLI::App& app) {
                                     "[{tick, tasks}, ...] scheduled at daemon ticks")
                         ->check(CLI::ExistingFile)
                         ->excludes(file);
-  auto* at_tick =
-      cmd->add_option("--at-tick", args->at_tick_value,
-                      "Apply at this daemon tick (Trace.tick; held in the daemon's target queue until then)")
-          ->excludes(waypoints);
+  // CLI11 would wrap "-3" to a tick no run ever reaches.
+  const CLI::Validator not_negative(
+      [](const std::string& v) {
+        return v.starts_with('-') ? "a daemon tick is >= 0, not " + v : std::string();
+      },
+      "TICK");
+  cmd->add_option("--at-tick", args->at_tick,
+                  "Apply at this daemon tick (Trace.tick; held in the daemon's target queue until then)")
+      ->check(not_negative)
+      ->excludes(waypoints);
   ciid::cli::add_dds_options(cmd, args->dds);
-  cmd->callback([args, at_tick] {
-    if (at_tick->count() > 0) args->at_tick = args->at_tick_value;
-    run_target(*args);
-  });
+  cmd->callback([args] { run_target(*args); });
 }
 const ciid::cli::Registrar registrar{"target", &add_target_command};
 

@@ -225,6 +225,14 @@ TEST(Cli, ScheduledTargetsCarryTheirTick) {
     EXPECT_NE(err.find(key), std::string::npos) << err;
   }
   std::filesystem::remove(wp);
+  // A negative tick is refused, not wrapped to one no run reaches.
+  const std::uint64_t accepted = schedule.counters().accepted;
+  auto negative = ciid_cli({"target", "--task", "base", "--kind", "base-pose", "--position", "0,0,0.35",
+                            "--orientation", "0,0,0,1", "--at-tick", "-3"});
+  const std::string err = negative.read_all(20s);
+  EXPECT_NE(negative.wait_for_exit(10s), 0) << err;
+  EXPECT_NE(err.find("--at-tick"), std::string::npos) << err;
+  EXPECT_EQ(schedule.counters().accepted, accepted);
 }
 
 TEST(Cli, EchoPrintsSamplesAsJson) {
