@@ -8,10 +8,10 @@
 #include <sstream>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/common/yaml_read.hpp"
 #include "ciid/contact/contact_set.hpp"
 #include "ciid/dynamics/algorithms.hpp"
 #include "ciid/scenario/scenario.hpp"
-#include "ciid/sim/yaml_values.hpp"
 
 namespace ciid::scenario {
 
@@ -23,11 +23,11 @@ std::string key_join(const std::string& a, const std::string& b) { return a.empt
 
 // Numbers and lists as the scene loader reads them (one helper, the same messages).
 double num(const YAML::Node& n, const std::string& file, const std::string& key) {
-  return sim::get_double(n, file, key);
+  return detail::read_double(n, file, key);
 }
 
 Eigen::Vector3d vec3(const YAML::Node& n, const std::string& file, const std::string& key) {
-  return sim::get_vector(n, 3, file, key);
+  return detail::read_vector(n, file, key, 3);
 }
 
 Eigen::Matrix3d rpy_matrix(const Eigen::Vector3d& rpy) {

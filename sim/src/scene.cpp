@@ -9,8 +9,8 @@
 #include <sstream>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/common/yaml_read.hpp"
 #include "ciid/dynamics/urdf.hpp"
-#include "ciid/sim/yaml_values.hpp"
 #include "contact_adapter.hpp"
 
 #ifndef CIID_SHARED_DIR_DEFAULT
@@ -21,9 +21,9 @@ namespace ciid::sim {
 
 namespace {
 
-// The shared readers (ciid/sim/yaml_values.hpp), next to the overload below.
-using ciid::sim::get_double;
-using ciid::sim::get_vector;
+// The readers every ciid loader shares (ciid/common/yaml_read.hpp: the same messages everywhere).
+using detail::read_double;
+using detail::read_vector;
 
 std::string str(const std::filesystem::path& p) { return p.string(); }
 
@@ -58,30 +58,24 @@ void substitute(YAML::Node node, const YAML::Node& params, const std::string& fi
   }
 }
 
-double get_double(const YAML::Node& parent, const char* name, double dflt, const std::string& file,
-                  const std::string& prefix) {
-  const YAML::Node n = parent[name];
-  return n ? get_double(n, file, prefix + name) : dflt;
-}
-
 // A per-joint property: a number (all joints) or a map joint name -> number ("default" allowed).
 void per_joint(const YAML::Node& n, const dynamics::Model& m, Eigen::VectorXd& out, const std::string& file,
                const std::string& key) {
   if (!n) return;
   const int off = m.joint_v_offset();
   if (n.IsScalar()) {
-    out.tail(m.nv - off).setConstant(get_double(n, file, key));
+    out.tail(m.nv - off).setConstant(read_double(n, file, key));
     return;
   }
   if (!n.IsMap()) throw ConfigError(file, key, "expected a number or a map joint -> number");
-  if (n["default"]) out.tail(m.nv - off).setConstant(get_double(n["default"], file, key + ".default"));
+  if (n["default"]) out.tail(m.nv - off).setConstant(read_double(n["default"], file, key + ".default"));
   for (auto it = n.begin(); it != n.end(); ++it) {
     const std::string name = it->first.as<std::string>();
     if (name == "default") continue;
     const dynamics::BodyIndex b = dynamics::find_joint(m, name);
     if (b < 0 || m.bodies[static_cast<std::size_t>(b)].joint.nv != 1)
       throw ConfigError(file, key + "." + name, "no 1-DoF joint of that name in the model");
-    out(m.bodies[static_cast<std::size_t>(b)].joint.idx_v) = get_double(it->second, file, key + "." + name);
+    out(m.bodies[static_cast<std::size_t>(b)].joint.idx_v) = read_double(it->second, file, key + "." + name);
   }
 }
 
@@ -189,9 +183,9 @@ Scene load_scene(const std::filesystem::path& file, const std::vector<std::strin
   const YAML::Node simn = root["sim"];
   SimSettings& st = sc.settings;
   if (simn) {
-    st.dt = get_double(simn, "dt", st.dt, f, "sim.");
+    st.dt = read_double(simn, f, "sim", "dt", st.dt);
     st.substeps = simn["substeps"] ? simn["substeps"].as<int>() : st.substeps;
-    st.baumgarte = get_double(simn, "baumgarte", st.baumgarte, f, "sim.");
+    st.baumgarte = read_double(simn, f, "sim", "baumgarte", st.baumgarte);
     if (simn["joint_limits"]) {
       try {
         st.joint_limits = simn["joint_limits"].as<bool>();
@@ -210,36 +204,36 @@ Scene load_scene(const std::filesystem::path& file, const std::vector<std::strin
     }
     st.solver.max_iterations =
         simn["max_iterations"] ? simn["max_iterations"].as<int>() : st.solver.max_iterations;
-    st.solver.abs_tol = get_double(simn, "tolerance", st.solver.abs_tol, f, "sim.");
-    st.solver.rel_tol = get_double(simn, "rel_tolerance", st.solver.rel_tol, f, "sim.");
+    st.solver.abs_tol = read_double(simn, f, "sim", "tolerance", st.solver.abs_tol);
+    st.solver.rel_tol = read_double(simn, f, "sim", "rel_tolerance", st.solver.rel_tol);
     st.solver.warm_start = simn["warm_start"] ? simn["warm_start"].as<bool>() : st.solver.warm_start;
-    if (simn["gravity"]) model->gravity = get_vector(simn["gravity"], 3, f, "sim.gravity");
+    if (simn["gravity"]) model->gravity = read_vector(simn["gravity"], f, "sim.gravity", 3);
     // A slope is the plane z = 0 with gravity tilted by slope_deg about the world y axis, so the
     // plane descends along +x: physically the same as a tilted plane, and the block's slide
     // distance is simply its x coordinate.
     if (simn["slope_deg"]) {
-      const double th = get_double(simn["slope_deg"], f, "sim.slope_deg") * std::numbers::pi / 180.0;
+      const double th = read_double(simn["slope_deg"], f, "sim.slope_deg") * std::numbers::pi / 180.0;
       const double g = model->gravity.norm();
       model->gravity = Eigen::Vector3d(g * std::sin(th), 0.0, -g * std::cos(th));
     }
   }
   if (st.solver.max_iterations < 1) throw ConfigError(f, "sim.max_iterations", "must be >= 1");
-  sc.duration = get_double(root, "duration", sc.duration, f, "");
+  sc.duration = read_double(root, f, "", "duration", sc.duration);
 
   // ---- initial state ----
   sc.q0 = dynamics::neutral_configuration(*model);
   sc.v0 = Eigen::VectorXd::Zero(model->nv);
   if (const YAML::Node init = robot["initial"]) {
     if (model->floating_base) {
-      if (init["position"]) sc.q0.head<3>() = get_vector(init["position"], 3, f, "robot.initial.position");
+      if (init["position"]) sc.q0.head<3>() = read_vector(init["position"], f, "robot.initial.position", 3);
       if (init["orientation_xyzw"]) {
-        Eigen::Vector4d qq = get_vector(init["orientation_xyzw"], 4, f, "robot.initial.orientation_xyzw");
+        Eigen::Vector4d qq = read_vector(init["orientation_xyzw"], f, "robot.initial.orientation_xyzw", 4);
         if (!(qq.norm() > 0.0)) throw ConfigError(f, "robot.initial.orientation_xyzw", "zero quaternion");
         sc.q0.segment<4>(3) = qq.normalized();
       }
       if (init["rpy_deg"]) {
         const Eigen::Vector3d rpy =
-            get_vector(init["rpy_deg"], 3, f, "robot.initial.rpy_deg") * (std::numbers::pi / 180.0);
+            read_vector(init["rpy_deg"], f, "robot.initial.rpy_deg", 3) * (std::numbers::pi / 180.0);
         sc.q0.segment<4>(3) = quat_xyzw_from_rpy(rpy);
       }
       // Velocities are given in world axes (what a user means by "thrown at"); v holds them in
@@ -248,10 +242,10 @@ Scene load_scene(const std::filesystem::path& file, const std::vector<std::strin
       const Eigen::Matrix3d R = qb.toRotationMatrix();
       if (init["linear_velocity"])
         sc.v0.head<3>() =
-            R.transpose() * get_vector(init["linear_velocity"], 3, f, "robot.initial.linear_velocity");
+            R.transpose() * read_vector(init["linear_velocity"], f, "robot.initial.linear_velocity", 3);
       if (init["angular_velocity"])
         sc.v0.segment<3>(3) =
-            R.transpose() * get_vector(init["angular_velocity"], 3, f, "robot.initial.angular_velocity");
+            R.transpose() * read_vector(init["angular_velocity"], f, "robot.initial.angular_velocity", 3);
     }
     if (const YAML::Node js = init["joints"]) {
       for (auto it = js.begin(); it != js.end(); ++it) {
@@ -261,11 +255,11 @@ Scene load_scene(const std::filesystem::path& file, const std::vector<std::strin
           throw ConfigError(f, "robot.initial.joints." + name, "no 1-DoF joint of that name");
         const auto& j = model->bodies[static_cast<std::size_t>(b)].joint;
         if (it->second.IsSequence()) {
-          const Eigen::VectorXd pv = get_vector(it->second, 2, f, "robot.initial.joints." + name);
+          const Eigen::VectorXd pv = read_vector(it->second, f, "robot.initial.joints." + name, 2);
           sc.q0(j.idx_q) = pv(0);
           sc.v0(j.idx_v) = pv(1);
         } else {
-          sc.q0(j.idx_q) = get_double(it->second, f, "robot.initial.joints." + name);
+          sc.q0(j.idx_q) = read_double(it->second, f, "robot.initial.joints." + name);
         }
       }
     }
@@ -310,16 +304,17 @@ Scene load_scene(const std::filesystem::path& file, const std::vector<std::strin
   // ---- pushes ----
   if (const YAML::Node ps = root["pushes"]) {
     for (std::size_t i = 0; i < ps.size(); ++i) {
-      const std::string k = "pushes[" + std::to_string(i) + "].";
+      const std::string k = "pushes[" + std::to_string(i) + "]";
       Push p;
-      if (!ps[i]["frame"]) throw ConfigError(f, k + "frame", "missing");
+      if (!ps[i]["frame"]) throw ConfigError(f, k + ".frame", "missing");
       p.frame = dynamics::find_frame(*model, ps[i]["frame"].as<std::string>());
-      if (p.frame < 0) throw ConfigError(f, k + "frame", "no link named " + ps[i]["frame"].as<std::string>());
-      if (ps[i]["force"]) p.force = get_vector(ps[i]["force"], 3, f, k + "force");
-      if (ps[i]["torque"]) p.torque = get_vector(ps[i]["torque"], 3, f, k + "torque");
-      p.start = get_double(ps[i], "start", 0.0, f, k);
-      p.duration = get_double(ps[i], "duration", 0.0, f, k);
-      if (p.duration < 0.0) throw ConfigError(f, k + "duration", "must be >= 0");
+      if (p.frame < 0)
+        throw ConfigError(f, k + ".frame", "no link named " + ps[i]["frame"].as<std::string>());
+      if (ps[i]["force"]) p.force = read_vector(ps[i]["force"], f, k + ".force", 3);
+      if (ps[i]["torque"]) p.torque = read_vector(ps[i]["torque"], f, k + ".torque", 3);
+      p.start = read_double(ps[i], f, k, "start", 0.0);
+      p.duration = read_double(ps[i], f, k, "duration", 0.0);
+      if (p.duration < 0.0) throw ConfigError(f, k + ".duration", "must be >= 0");
       sc.pushes.push_back(p);
     }
   }

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <set>
 
-#include "yaml_read.hpp"
+#include "ciid/common/yaml_read.hpp"
 
 namespace ciid::contact {
 

@@ -2,7 +2,7 @@
 #include <filesystem>
 #include <set>
 
-#include "../contact/yaml_read.hpp"
+#include "ciid/common/yaml_read.hpp"
 #include "ciid/common/config_error.hpp"
 #include "ciid/control/controller.hpp"
 #include "ciid/dynamics/algorithms.hpp"

@@ -1,6 +1,7 @@
 #pragma once
-// Configure-time YAML readers shared by the contact and control modules. Every failure throws
-// ConfigError naming the file, the full key path and the reason.
+// Configure-time YAML readers shared by every ciid loader (contacts, controller, scene, scenario), so
+// each reports the same way: every failure throws ConfigError naming the file, the full key path and
+// the reason. Not part of the solver's run-time API (allocates, throws).
 #include <yaml-cpp/yaml.h>
 
 #include <Eigen/Core>
