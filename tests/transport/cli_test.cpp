@@ -169,9 +169,7 @@ TEST(Cli, TargetFromOptionsAndStreamedWaypoints) {
 
 // --at-tick and tick-stamped waypoints go on rt/ciid/target_schedule, every one kept and in order
 // (more than the topic's KEEP_LAST 10 at once), each stamped with its daemon tick.
-// Disabled: failed once in a fresh-clone CI (the first --at-tick sample never arrived; a discovery race
-// like the trace one), passed in the other; to be made robust next session.
-TEST(Cli, DISABLED_ScheduledTargetsCarryTheirTick) {
+TEST(Cli, ScheduledTargetsCarryTheirTick) {
   tr::Participant p(options());
   tr::SubscriberOptions<msg::TaskTargets> so;
   so.topic = tr::kTargetScheduleTopic;
@@ -227,6 +225,14 @@ TEST(Cli, DISABLED_ScheduledTargetsCarryTheirTick) {
     EXPECT_NE(err.find(key), std::string::npos) << err;
   }
   std::filesystem::remove(wp);
+  // A negative tick is refused, not wrapped to one no run reaches.
+  const std::uint64_t accepted = schedule.counters().accepted;
+  auto negative = ciid_cli({"target", "--task", "base", "--kind", "base-pose", "--position", "0,0,0.35",
+                            "--orientation", "0,0,0,1", "--at-tick", "-3"});
+  const std::string err = negative.read_all(20s);
+  EXPECT_NE(negative.wait_for_exit(10s), 0) << err;
+  EXPECT_NE(err.find("--at-tick"), std::string::npos) << err;
+  EXPECT_EQ(schedule.counters().accepted, accepted);
 }
 
 TEST(Cli, EchoPrintsSamplesAsJson) {
