@@ -24,9 +24,10 @@ solver:
   max_iter: 3000
   eps_abs: 1.0e-9
   eps_rel: 1.0e-9
-  # Not yet retuned for the polish (the controller default): with it the sanding scenario misses
-  # its bounds (docs/controller.md, "Status").
-  polish: false
+  # The polish (exact optimum of the identified mode piece, the qpcc default): with it the pad's
+  # orientation weight below must be high enough that the pad does not creep at rest
+  # (docs/controller.md, "Status").
+  polish: true
 tasks:
   - name: pad_xy
     type: frame_position
@@ -40,7 +41,10 @@ tasks:
   - name: pad_orientation
     type: frame_orientation
     frame: sanding_pad
-    weight: 100
+    # With the polish the optimum loads one of the pad's five spheres, and at rest the pad crept by
+    # turning about it (slide, never stick). 1e4 makes that turn cost more than sticking: measured
+    # in franka_sanding, 1e3 never slides (path error 0.13 m), 3e3 to 1e6 meet every bound.
+    weight: 1.0e4
     kp: 100
     kd: 20
     target:

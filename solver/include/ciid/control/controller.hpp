@@ -53,14 +53,10 @@ struct ControllerSettings {
   bool regularize_to_equilibrium = false;
   bool joint_limits = true;
   double joint_limit_weight = 1e4;
-  // QPCC settings. One difference from qpcc's defaults: the polish is on (exact optimum of the
-  // identified mode piece; a warm Go2 tick then needs no ALM iteration). The controller configs are
-  // tuned for it (docs/controller.md, "Cost"); the YAML may turn it off.
-  qpcc::Settings solver = [] {
-    qpcc::Settings s;
-    s.polish = true;
-    return s;
-  }();
+  // QPCC settings: qpcc's defaults, polish included (exact optimum of the identified mode piece;
+  // a warm Go2 tick then needs no ALM iteration). The controller configs are tuned for it
+  // (docs/controller.md, "Cost"); the YAML may turn it off.
+  qpcc::Settings solver{};
 };
 
 struct State {
