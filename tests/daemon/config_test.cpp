@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/daemon/qpcc_controller.hpp"
 #include "test_paths.hpp"
 
 using namespace ciid::daemon;
@@ -251,4 +252,56 @@ TEST(DaemonConfig, LockstepSectionAndTheShippedLockstepConfig) {
   EXPECT_NE(error_of({"lockstep.wait=1"}).find("lockstep.wait: unknown key"), std::string::npos);
   const std::string lb = error_of({"io.mode=loopback", "lockstep.enabled=true"});
   EXPECT_NE(lb.find("lockstep needs a simulator"), std::string::npos) << lb;
+}
+
+// controller.solver overrides the controller file's QPCC settings with any qpcc::Settings key
+// (the keys `ciid solve --settings` reads), through --set like any other key; what it does not
+// name stays as the controller file has it. Bad names, types and values name the key.
+TEST(DaemonConfig, ControllerSolverOverridesTheControllerFilesQpccSettings) {
+  const auto path = ciid::test::config_path("daemon/go2_qpcc.yaml");
+  const auto base = make_controller(load_config(path));
+  auto* plain = dynamic_cast<QpccController*>(base.get());
+  ASSERT_NE(plain, nullptr);
+  const ciid::qpcc::Settings file_settings = plain->controller().settings().solver;
+  EXPECT_FALSE(file_settings.polish_try_stick) << "the test needs the default off";
+
+  const auto over = make_controller(
+      load_config(path, {"controller.solver.polish_try_stick=true", "controller.solver.penalty_max=1e7",
+                         "controller.solver.bcl_alpha=0.2", "controller.solver.bcl_beta=0.8",
+                         "controller.solver.bcl_eta_init=5", "controller.solver.bcl_omega_init=0.5",
+                         "controller.solver.max_iter=77", "controller.solver.explore_warm=true"}));
+  const ciid::qpcc::Settings s = dynamic_cast<QpccController&>(*over).controller().settings().solver;
+  EXPECT_TRUE(s.polish_try_stick);
+  EXPECT_EQ(s.penalty_max, 1e7);
+  EXPECT_EQ(s.bcl_alpha, 0.2);
+  EXPECT_EQ(s.bcl_beta, 0.8);
+  EXPECT_EQ(s.bcl_eta_init, 5.0);
+  EXPECT_EQ(s.bcl_omega_init, 0.5);
+  EXPECT_EQ(s.max_iter, 77);
+  EXPECT_TRUE(s.explore_warm);
+  // Not named: the controller file's values.
+  EXPECT_EQ(s.eps_abs, file_settings.eps_abs);
+  EXPECT_EQ(s.polish, file_settings.polish);
+  EXPECT_EQ(s.max_outer_iter, file_settings.max_outer_iter);
+  EXPECT_EQ(s.mode_penalty_ratio, file_settings.mode_penalty_ratio);
+
+  auto error_of = [&](const std::vector<std::string>& sets) -> std::string {
+    try {
+      make_controller(load_config(path, sets));
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(error_of({"controller.solver.polish_try_stik=true"}).find("controller.solver.polish_try_stik"),
+            std::string::npos);
+  EXPECT_NE(error_of({"controller.solver.polish_try_stick=maybe"}).find("expected true or false"),
+            std::string::npos);
+  EXPECT_NE(error_of({"controller.solver.max_iter=1.5"}).find("controller.solver.max_iter"),
+            std::string::npos);
+  EXPECT_NE(error_of({"controller.solver.penalty_increase=1"}).find("controller.solver.penalty_increase"),
+            std::string::npos);
+  const std::string ex = error_of({"controller.solver.polish=false", "controller.solver.explore_cold=true"});
+  EXPECT_NE(ex.find("controller.solver.explore_cold"), std::string::npos) << ex;
+  EXPECT_NE(error_of({"controller.solver=3"}).find("controller.solver"), std::string::npos);
 }
