@@ -105,10 +105,10 @@ int main(int argc, char** argv) {
       report("panda na=7 nc=4", 7, 4, 6, warm);
     }
     // Random rows: nc = 16 gives 48 independent contact rows on 15 velocities. Its solutions slide
-    // 8 contacts: 16 velocity rows on rank 15, so a piece at fixed sliding angles is empty except at
-    // angles consistent with the velocities, which the polish (fixed angles, Newton on a non-empty
-    // piece) cannot reach; the ALM gets NCP-feasible to 1e-8 but stops at max_iter (docs/qpcc.md).
-    // No robot has such rows; the patch problems spread the points over four rigid feet instead.
+    // about 10 contacts: 20 velocity rows on rank 15, so a piece at fixed sliding angles is empty
+    // except at angles consistent with the velocities; the polish then lets the directions follow
+    // the velocities (free-angle Newton, docs/qpcc.md). No robot has such rows; the patch problems
+    // spread the points over four rigid feet instead.
     std::printf("\nScaling with the number of contacts (na = 12, m = 18, warm, 200 ticks)\n");
     for (int nc : {1, 2, 4, 8, 16}) {
       char name[40];
