@@ -99,8 +99,9 @@ TEST(ScenarioCan, Go2PushOverVcanWithinBounds) {
 // QPCC then stops at max_iter on most ticks (3000-6000 inner iterations where the DDS run needs
 // 1-10), about 1 s a tick in the guest, so 6.5 s of sanding takes hours there. With the polish
 // (panda_sanding.yaml since) it ran ~50 ms a tick, but a Fast DDS SHM mutex timeout aborted it at
-// 5.7 s (the second DDS process set of that guest boot). Measured: docs/scenarios.md (process
-// lockstep over CAN). Run it by hand with --gtest_also_run_disabled_tests (in a guest of its own).
+// 5.7 s (the second DDS process set of that guest boot); alone in a guest it finished in 360 s and
+// missed most bounds (in contact 0.4% of the ticks, force RMS 145 N). Measured: docs/scenarios.md
+// (process lockstep over CAN). Run it by hand with --gtest_also_run_disabled_tests (a guest of its own).
 TEST(ScenarioCan, DISABLED_FrankaSandingOverVcanWithinBounds) {
   const nlohmann::json s = run_checked("franka_sanding", " --set duration=6.5");
   ASSERT_FALSE(s.is_null());
