@@ -9,7 +9,8 @@ target_link_libraries(ciid_daemon PUBLIC ciid::solver yaml-cpp Threads::Threads 
 # I/O modes are compiled in as the libraries they need exist (folders are added in order, so
 # transport/ and hw/ are known here).
 if(TARGET ciid::transport)
-  target_sources(ciid_daemon PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/dds/dds_io.cpp)
+  target_sources(ciid_daemon PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/dds/dds_io.cpp
+                                     ${CMAKE_CURRENT_SOURCE_DIR}/src/dds/reliable_trace.cpp)
   target_link_libraries(ciid_daemon PUBLIC ciid::transport)
   target_compile_definitions(ciid_daemon PUBLIC CIID_DAEMON_HAVE_DDS=1)
 endif()

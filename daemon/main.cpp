@@ -49,6 +49,9 @@ std::string status_line(const DaemonCore& core, const LoopRunner& loop) {
   os << "; state age p50/p99/max " << d.state_age.p50_ns / 1000 << "/" << d.state_age.p99_ns / 1000 << "/"
      << d.state_age.max_ns / 1000 << " us";
   if (s.lockstep) os << "; lockstep, " << s.lockstep_timeouts << " timeouts";
+  if (s.thread.minor_faults >= 0)
+    os << "; loop thread: " << s.thread.minor_faults << " page faults (" << s.thread.major_faults
+       << " major), " << s.thread.involuntary_switches << " involuntary switches";
   os << "; controller failures " << d.controller_failures << ", targets " << d.targets_accepted
      << " accepted " << d.targets_rejected << " rejected";
   return os.str();
@@ -205,6 +208,17 @@ int run(const DaemonConfig& cfg) {
     exit_code = 1;
   }
   std::cerr << "ciidd: " << status_line(core, loop) << "\n";
+#if CIID_DAEMON_HAVE_DDS
+  if (dds_raw != nullptr) {
+    // Lockstep: the last ticks reach the recorders before the writer goes (bounded).
+    dds_raw->flush_trace(std::chrono::milliseconds(1000));
+    const TraceCounters t = dds_raw->trace_counters();
+    std::cerr << "ciidd: trace (" << (t.reliable ? "reliable" : "best effort") << "): " << t.published
+              << " published, " << t.dropped << " dropped";
+    if (t.reliable) std::cerr << ", " << t.loop_waits << " ticks waited for a slow reader";
+    std::cerr << "\n";
+  }
+#endif
   return exit_code;
 }
 

@@ -7,11 +7,13 @@
 //
 // A plain reporter, not Google Benchmark: one run, one set of figures (wake-up latency = wake -
 // deadline p50 / p99 / max, wake-ups later than 100 µs / 500 µs / one period, overruns = wake-ups
-// past the next deadline, counted as the daemon's loop counts them, and the hypervisor's steal
-// time from /proc/stat over the run: a VM whose vCPU is descheduled shows it there).
+// past the next deadline, counted as the daemon's loop counts them, the loop thread's page faults
+// and involuntary context switches, and the hypervisor's steal time from /proc/stat over the run:
+// a VM whose vCPU is descheduled shows it there, if the hypervisor reports it).
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -63,6 +65,7 @@ struct Result {
   std::uint64_t wakes = 0;
   std::uint64_t over_100us = 0, over_500us = 0, over_period = 0;
   std::uint64_t overruns = 0, missed_slots = 0;
+  long minflt = 0, majflt = 0, nivcsw = 0;  // the loop thread's, over the run
 };
 
 ciid::daemon::LatencyHistogram g_hist;
@@ -83,6 +86,8 @@ void loop(const Options& o, Result& r) {
   volatile char stack[256 * 1024];
   std::memset(const_cast<char*>(stack), 0, sizeof stack);
 
+  rusage u0{};
+  getrusage(RUSAGE_THREAD, &u0);
   const std::int64_t n_slots = static_cast<std::int64_t>(o.seconds * 1e9) / o.period_ns;
   const std::int64_t t0 = now_ns() + 10 * o.period_ns;
   std::int64_t slot = 0;
@@ -108,6 +113,11 @@ void loop(const Options& o, Result& r) {
     }
     slot = next;
   }
+  rusage u1{};
+  getrusage(RUSAGE_THREAD, &u1);
+  r.minflt = u1.ru_minflt - u0.ru_minflt;
+  r.majflt = u1.ru_majflt - u0.ru_majflt;
+  r.nivcsw = u1.ru_nivcsw - u0.ru_nivcsw;
 }
 
 }  // namespace
@@ -156,6 +166,10 @@ int main(int argc, char** argv) {
   std::printf("  overruns %llu (%.1f per minute), missed slots %llu\n",
               static_cast<unsigned long long>(r.overruns), static_cast<double>(r.overruns) / minutes,
               static_cast<unsigned long long>(r.missed_slots));
+  // A late wake-up without an involuntary switch was not this kernel preempting the loop: the
+  // vCPU itself did not run (the host), or the timer interrupt came late.
+  std::printf("  loop thread: %ld page faults (%ld major), %ld involuntary context switches\n", r.minflt,
+              r.majflt, r.nivcsw);
   if (steal0 >= 0 && steal1 >= 0)
     std::printf(
         "  steal time (all CPUs) %.2f s over the run (%.2f %% of one CPU)\n",

@@ -7,6 +7,8 @@
 //   age_*_us      age of the state each tick ran on (tick time - state stamp) p50 / p99 / max
 //   overruns_per_min, rate_hz (ticks per second of slots), missed_slots
 // Goal (issue 8): tick p99 <= 200 us for the Go2; zero overruns per minute on an idle machine.
+// ...DdsPinned: the same with the loop alone on CPU 1 (simulator and the daemon's other threads
+// on CPU 0). The machine's own floor: bench/daemon's bench_wakeup.
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -23,7 +25,7 @@ double seconds() {
   return e != nullptr ? std::atof(e) : 30.0;
 }
 
-void run(benchmark::State& st, bool can) {
+void run(benchmark::State& st, bool can, int others_cpu = -1) {
   if (can && !std::filesystem::exists("/sys/class/net/vcan3")) {
     st.SkipWithError("vcan0..vcan3 missing: run through scripts/run-can-tests.sh");
     return;
@@ -33,6 +35,7 @@ void run(benchmark::State& st, bool can) {
   o.domain = 220 + static_cast<int>(getpid() % 11) + (can ? 1 : 0);
   o.seconds = seconds();
   o.can = can;
+  o.others_cpu = others_cpu;
   rt::Figures f;
   std::string dir;
   for (auto _ : st) {
@@ -63,9 +66,13 @@ void run(benchmark::State& st, bool can) {
 
 void BM_E2E_Go2StandingDds(benchmark::State& st) { run(st, false); }
 void BM_E2E_Go2StandingVcan(benchmark::State& st) { run(st, true); }
+// The loop alone on CPU 1: the simulator and the daemon's other threads (DDS, publishers,
+// supervisor) on CPU 0.
+void BM_E2E_Go2StandingDdsPinned(benchmark::State& st) { run(st, false, 0); }
 
 }  // namespace
 
 BENCHMARK(BM_E2E_Go2StandingDds)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_E2E_Go2StandingDdsPinned)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK(BM_E2E_Go2StandingVcan)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 BENCHMARK_MAIN();

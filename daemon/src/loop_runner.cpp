@@ -3,6 +3,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
 #include <time.h>
 
 #include <cerrno>
@@ -131,10 +132,23 @@ void LoopRunner::thread_main() {
   prefault_stack(settings_.stack_prefault_bytes);
   setup_state_.store(1);
   setup_state_.notify_all();
+  // The loop thread's own page faults and context switches over the run (outside the ticks): a
+  // late wake-up with no involuntary switch was not this kernel's scheduling (the VM's vCPU was
+  // descheduled), one with page faults points at memory not locked or not prefaulted.
+  rusage r0{};
+  const bool have_usage = getrusage(RUSAGE_THREAD, &r0) == 0;
   if (sync_ != nullptr)
     run_lockstep();
   else
     run_loop();
+  rusage r1{};
+  if (have_usage && getrusage(RUSAGE_THREAD, &r1) == 0) {
+    usage_.minor_faults = r1.ru_minflt - r0.ru_minflt;
+    usage_.major_faults = r1.ru_majflt - r0.ru_majflt;
+    usage_.involuntary_switches = r1.ru_nivcsw - r0.ru_nivcsw;
+    usage_.voluntary_switches = r1.ru_nvcsw - r0.ru_nvcsw;
+    usage_valid_.store(true, std::memory_order_release);
+  }
   running_.store(false, std::memory_order_release);
 }
 
@@ -208,6 +222,7 @@ LoopStats LoopRunner::stats() const noexcept {
   s.lockstep = sync_ != nullptr;
   s.wake_latency = wake_hist_.summary();
   s.tick_duration = tick_hist_.summary();
+  if (usage_valid_.load(std::memory_order_acquire)) s.thread = usage_;
   return s;
 }
 

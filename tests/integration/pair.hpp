@@ -126,6 +126,11 @@ inline void check_run(const Pair& p, const Csv& t, std::size_t first_active = 0)
                                         : "(0 lost in transport, 0 dropped by the recorder, 0 invalid"),
             std::string::npos)
       << rlog;
+  // Lockstep: the trace is reliable end to end (the daemon's writer, the recorder's reader), and
+  // the daemon dropped none of it (no bounded wait for the recorder expired).
+  EXPECT_NE(rlog.find("from a reliable (lockstep) trace"), std::string::npos) << rlog;
+  EXPECT_NE(dlog.find("trace (reliable): "), std::string::npos) << dlog;
+  EXPECT_NE(dlog.find(" published, 0 dropped"), std::string::npos) << dlog;
   EXPECT_NE(dlog.find("overruns 0 (0 slots)"), std::string::npos) << dlog;
   EXPECT_NE(dlog.find("lockstep, 0 timeouts"), std::string::npos) << dlog;
   EXPECT_NE(dlog.find("controller failures 0,"), std::string::npos) << dlog;

@@ -30,6 +30,10 @@ TEST(RealtimeDds, Go2StandsThirtySecondsAndTheLoopHoldsOneKilohertzOnAverage) {
   EXPECT_EQ(p.sim.status, 0) << slog;
   EXPECT_NE(rlog.find("(0 lost in transport, 0 dropped by the recorder, 0 invalid"), std::string::npos)
       << rlog;
+  // Real time: the trace is a best-effort stream (a slow reader must never hold the loop), and
+  // the recorder found so (its reliable reader was refused as incompatible).
+  EXPECT_NE(rlog.find("from a best-effort (real-time) trace"), std::string::npos) << rlog;
+  EXPECT_NE(dlog.find("trace (best effort): "), std::string::npos) << dlog;
   EXPECT_NE(dlog.find("controller failures 0,"), std::string::npos) << dlog;
   const realtime::Figures f = realtime::parse_status(dlog);
   ASSERT_TRUE(f.parsed) << dlog;

@@ -46,6 +46,10 @@ struct Options {
   // ciid-sim under SCHED_FIFO at this priority (chrt, root only), below the daemon's 80: it
   // stands in for hardware, which does not stall when the machine is busy. 0: SCHED_OTHER.
   int sim_priority = 70;
+  // CPU layout (taskset, -1: not pinned). others_cpu: every daemon thread but its loop (DDS,
+  // publisher and supervisor threads start there; the loop then moves itself to loop.cpu, 1) and
+  // the whole simulator, so the loop's core runs the loop alone.
+  int others_cpu = -1;
 };
 
 struct Pair {
@@ -89,7 +93,14 @@ inline Pair start(const Options& o) {
     dargs.push_back("--set");
     dargs.push_back(s);
   }
-  p.daemon = spawn(CIIDD_PATH, dargs, env, p.dir + "/ciidd.log");
+  const bool taskset = o.others_cpu >= 0 && std::filesystem::exists("/usr/bin/taskset");
+  const std::string others = std::to_string(o.others_cpu);
+  if (taskset) {
+    dargs.insert(dargs.begin(), {"-c", others, CIIDD_PATH});
+    p.daemon = spawn("/usr/bin/taskset", dargs, env, p.dir + "/ciidd.log");
+  } else {
+    p.daemon = spawn(CIIDD_PATH, dargs, env, p.dir + "/ciidd.log");
+  }
   std::ostringstream z;
   z.precision(17);
   z << lockstep::standing_height(daemon_config);
@@ -98,12 +109,12 @@ inline Pair start(const Options& o) {
       "control.mode=zero",  "--set",        "robot.initial.position=[0, 0, " + z.str() + "]",
       "--hold-until-active"};
   const bool chrt = o.sim_priority > 0 && geteuid() == 0 && std::filesystem::exists("/usr/bin/chrt");
-  if (chrt) {
-    sargs.insert(sargs.begin(), {"-f", std::to_string(o.sim_priority), CIID_SIM_PATH});
-    p.sim = spawn("/usr/bin/chrt", sargs, env, p.dir + "/sim.log");
-  } else {
-    p.sim = spawn(CIID_SIM_PATH, sargs, env, p.dir + "/sim.log");
-  }
+  if (chrt) sargs.insert(sargs.begin(), {"-f", std::to_string(o.sim_priority), CIID_SIM_PATH});
+  if (taskset) sargs.insert(sargs.begin(), {"-c", others, chrt ? "/usr/bin/chrt" : CIID_SIM_PATH});
+  p.sim = spawn(taskset ? "/usr/bin/taskset"
+                : chrt  ? "/usr/bin/chrt"
+                        : CIID_SIM_PATH,
+                sargs, env, p.dir + "/sim.log");
   std::ostringstream secs;
   secs << o.seconds;
   p.record =

@@ -13,6 +13,7 @@
 #include "ciid/transport/endpoints.hpp"
 #include "ciid/transport/handoff.hpp"
 #include "ciid/transport/participant.hpp"
+#include "reliable_trace.hpp"
 
 namespace ciid::daemon {
 
@@ -35,6 +36,7 @@ DdsIoOptions dds_io_options(const DaemonConfig& c) {
   o.period_ns = c.loop.period_ns;
   o.target_queue = c.targets.queue;
   o.wait_for_targets = c.lockstep.enabled && c.lockstep.wait_for_targets;
+  o.trace_block_ns = c.lockstep.timeout_ns;
   return o;
 }
 
@@ -146,7 +148,6 @@ struct DdsIo::Impl {
         participant(make_participant(o)),
         mode(participant),
         targets(participant),
-        trace(participant),
         diagnostics(participant),
         start_ns(static_cast<std::int64_t>(ciid::transport::monotonic_ns())),
         period_ns(o.period_ns),
@@ -175,6 +176,10 @@ struct DdsIo::Impl {
       if (o.lockstep) po.topic = kLockstepCommand;
       command = std::make_unique<Publisher<msg::MotorCommand>>(participant, po);
     }
+    if (o.lockstep)
+      reliable_trace = std::make_unique<ReliableTraceWriter>(participant, o.trace_block_ns);
+    else
+      trace = std::make_unique<Publisher<msg::Trace>>(participant);
   }
 
   // The schedule listener writes into members declared after it: stop it first.
@@ -204,7 +209,10 @@ struct DdsIo::Impl {
   Subscriber<msg::TaskTargets> targets;
   std::unique_ptr<Subscriber<msg::TaskTargets>> schedule;
   std::unique_ptr<Publisher<msg::MotorCommand>> command;
-  Publisher<msg::Trace> trace;
+  // One of the two: best effort in real time (a slow reader never holds the loop), reliable in
+  // lockstep (a slow recorder slows the run, loses nothing; reliable_trace.hpp).
+  std::unique_ptr<Publisher<msg::Trace>> trace;
+  std::unique_ptr<ReliableTraceWriter> reliable_trace;
   Publisher<msg::Diagnostics> diagnostics;
   std::int64_t start_ns;
   std::int64_t period_ns;
@@ -316,7 +324,9 @@ bool DdsIo::wait_for_peers(std::uint32_t trace_readers, std::chrono::millisecond
   if (d.state && !d.state->wait_for_matched(1, left())) return false;
   if (d.base && !d.base->wait_for_matched(1, left())) return false;
   if (d.command && !d.command->wait_for_matched(1, left())) return false;
-  if (trace_readers > 0 && !d.trace.wait_for_matched(trace_readers, left())) return false;
+  if (trace_readers > 0 && !(d.reliable_trace ? d.reliable_trace->wait_for_matched(trace_readers, left())
+                                              : d.trace->wait_for_matched(trace_readers, left())))
+    return false;
   // The script's writer too, so tick 0 does not run before its first targets can arrive.
   if (d.opt.wait_for_targets && !d.schedule->wait_for_matched(1, left())) return false;
   return true;
@@ -528,7 +538,10 @@ void DdsIo::trace(const TraceInput& t) noexcept {
     m.n_contacts(0);
     m.n_tasks(0);
   }
-  d.trace.publish(m);
+  if (d.reliable_trace)
+    d.reliable_trace->publish(m);
+  else
+    d.trace->publish(m);
 }
 
 void DdsIo::publish_diagnostics(const DiagnosticsInput& in) noexcept {
@@ -598,6 +611,26 @@ std::uint64_t DdsIo::targets_dropped() const noexcept {
 std::uint64_t DdsIo::targets_late() const noexcept { return impl_->late.load(std::memory_order_relaxed); }
 std::uint64_t DdsIo::target_wait_timeouts() const noexcept {
   return impl_->wait_timeouts.load(std::memory_order_relaxed);
+}
+TraceCounters DdsIo::trace_counters() const noexcept {
+  const Impl& d = *impl_;
+  TraceCounters t;
+  t.reliable = d.reliable_trace != nullptr;
+  if (d.reliable_trace) {
+    const auto c = d.reliable_trace->counters();
+    t.published = c.published;
+    t.dropped = c.dropped;
+    t.loop_waits = c.loop_waits;
+  } else {
+    const auto c = d.trace->counters();
+    t.published = c.published;
+    t.dropped = c.dropped + c.write_failed;
+  }
+  return t;
+}
+bool DdsIo::flush_trace(std::chrono::milliseconds timeout) const {
+  const Impl& d = *impl_;
+  return d.reliable_trace ? d.reliable_trace->flush(timeout) : d.trace->flush(timeout);
 }
 MeasuredContacts& DdsIo::measured_contacts() noexcept { return impl_->measured; }
 std::size_t DdsIo::target_queue_high_water() const noexcept {

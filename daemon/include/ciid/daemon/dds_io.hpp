@@ -21,6 +21,8 @@
 // Lockstep (options.lockstep, docs/daemon.md "Lockstep"): state/base state and command are
 // RELIABLE (QoS class diagnostics: a lost sample would stall the pair), the command carries its
 // tick, and wait_for_tick() blocks the loop (futex, bounded) until the state of that tick came.
+// The trace is RELIABLE KEEP_ALL too (ReliableTraceWriter): a recorder that falls behind slows
+// the pair down instead of losing ticks; each wait is bounded by trace_block_ns.
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -45,6 +47,17 @@ struct DdsIoOptions {
   std::int64_t period_ns = 1'000'000;         // loop period (impulse → force in diagnostics)
   std::size_t target_queue = 64;              // scheduled targets held (TargetsConfig::queue)
   bool wait_for_targets = false;              // lockstep: tick k waits for a schedule sample >= k
+  // Lockstep: the trace is reliable and a slow reader holds the loop back, at most this long
+  // per sample (LockstepConfig::timeout_ns), before the sample is dropped and counted.
+  std::int64_t trace_block_ns = 1'000'000'000;
+};
+
+// The trace writer's counts. Real time: best effort (dropped = handoff ring full or DDS refused);
+// lockstep: reliable (dropped = a reader held the writer back longer than trace_block_ns).
+struct TraceCounters {
+  bool reliable = false;
+  std::uint64_t published = 0, dropped = 0;
+  std::uint64_t loop_waits = 0;  // lockstep: ticks that waited for a slow reader
 };
 
 DdsIoOptions dds_io_options(const DaemonConfig& c);
@@ -87,6 +100,12 @@ class DdsIo final : public RobotIo, public LockstepSync {
   // The contacts trace() writes for this tick: read() fills them; CanDdsIo swaps in the ones that
   // came with the base it hands to the tick. RT-safe (loop thread).
   MeasuredContacts& measured_contacts() noexcept;
+
+  // Any thread (relaxed counters).
+  TraceCounters trace_counters() const noexcept;
+  // Not real-time safe (after the loop stopped): until every queued trace sample is written and,
+  // in lockstep, acknowledged by the matched readers. False on timeout.
+  bool flush_trace(std::chrono::milliseconds timeout) const;
 
   // Supervisor thread only (one publisher thread per topic).
   void publish_diagnostics(const DiagnosticsInput& d) noexcept;

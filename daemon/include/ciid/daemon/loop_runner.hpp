@@ -78,6 +78,12 @@ NextSlot next_slot(std::int64_t t0_ns, std::int64_t period_ns, std::uint64_t cur
                    std::int64_t now_ns) noexcept;
 
 // Readable from any thread while the loop runs; no locks.
+// The loop thread's getrusage(RUSAGE_THREAD) over its run; filled once the loop has ended.
+struct LoopThreadUsage {
+  long minor_faults = -1, major_faults = -1;  // -1: not available (loop still running)
+  long involuntary_switches = -1, voluntary_switches = -1;
+};
+
 struct LoopStats {
   std::uint64_t ticks = 0;
   std::uint64_t overruns = 0;           // ticks after which at least one slot was missed
@@ -86,6 +92,7 @@ struct LoopStats {
   bool lockstep = false;
   HistogramSummary wake_latency;   // wake time − deadline (lockstep: time waited for the state)
   HistogramSummary tick_duration;  // handler run time
+  LoopThreadUsage thread;          // after the loop ended
 };
 
 // Outcome of the real-time set-up; warnings are filled when something was refused but not required.
@@ -135,6 +142,8 @@ class LoopRunner {
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> running_{false};
+  LoopThreadUsage usage_{};  // written by the loop thread after its last tick
+  std::atomic<bool> usage_valid_{false};
   std::atomic<int> setup_state_{0};  // 0 pending, 1 ok, 2 failed
   RtSetupReport report_;
   std::string setup_error_;

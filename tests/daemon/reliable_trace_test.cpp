@@ -1,0 +1,272 @@
+// The daemon's trace writer per mode (DdsIo): reliable in lockstep, so a slow recorder slows the
+// run and loses nothing, a stuck one costs counted samples and bounded waits; best effort in real
+// time, so a slow reader never holds the loop. In a process of its own (not with dds_io_test):
+// run after that file's tests in one process, the slow-recorder case twice saw the recorder's
+// deliveries stall for seconds (Fast DDS state left by the earlier participants, not understood).
+#include <fastrtps/xmlparser/XMLProfileManager.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+
+#include <atomic>
+#include <functional>
+#include <thread>
+
+#include <ciid_msgsPubSubTypes.h>
+
+#include "ciid/daemon/dds_io.hpp"
+#include "ciid/transport/endpoints.hpp"
+#include "ciid/transport/participant.hpp"
+
+using namespace ciid::daemon;
+using namespace std::chrono_literals;
+namespace tr = ciid::transport;
+namespace msg = ciid::transport::msg;
+
+namespace {
+constexpr std::size_t kN = 3;
+
+template <class Cond>
+bool eventually(Cond c, std::chrono::milliseconds timeout = 5000ms) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (c()) return true;
+    std::this_thread::sleep_for(1ms);
+  }
+  return c();
+}
+CommandLimits limits() {
+  CommandLimits l;
+  l.tau_max = 10;
+  l.kp_max = 100;
+  l.kd_max = 5;
+  l.q_min = -2;
+  l.q_max = 2;
+  l.dq_max = 20;
+  l.damping_kd = 0.7;
+  return l;
+}
+tr::Participant fake_participant(const std::string& ns) {
+  tr::ParticipantOptions po;
+  po.ns = ns;
+  po.name = "fake-peer";
+  return tr::Participant(po);
+}
+DdsIoOptions options(const std::string& ns, bool lockstep) {
+  DdsIoOptions o;
+  o.ns = ns;
+  o.joints = kN;
+  o.limits.assign(kN, limits());
+  o.lockstep = lockstep;
+  o.base_deadline_ns = 50'000'000;
+  return o;
+}
+// The endpoints of a lockstep simulator (reliable; see DdsIo).
+constexpr tr::TopicSpec kLockState{"ciid/state", tr::QosClass::diagnostics};
+constexpr tr::TopicSpec kLockCommand{"ciid/command", tr::QosClass::diagnostics};
+}  // namespace
+
+namespace {
+namespace fdds = eprosima::fastdds::dds;
+bool rc_ok(const eprosima::fastrtps::types::ReturnCode_t& rc) {
+  return rc() == static_cast<std::uint32_t>(eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+}
+// The reader `ciid record` uses for a lockstep trace (cli/cmd_record.cpp): RELIABLE, KEEP_ALL,
+// its listener taking each sample as it arrives. A callback that is slow (`on_sample` sleeps)
+// holds up the thread that delivers, so nothing more arrives until it returns and the writer is
+// held back by the samples it cannot get acknowledged.
+class ReliableTraceReader : fdds::DataReaderListener {
+ public:
+  ReliableTraceReader(tr::Participant& p, std::function<void(const msg::Trace&)> on_sample)
+      : p_(p), on_sample_(std::move(on_sample)) {
+    fdds::Topic* topic = p.topic(tr::TopicOf<msg::Trace>::spec, std::make_unique<msg::TracePubSubType>());
+    sub_ = p.native()->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+    fdds::DataReaderQos q = fdds::DATAREADER_QOS_DEFAULT;
+    q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+    q.resource_limits().max_samples = 1024;
+    q.resource_limits().max_instances = 1;
+    q.resource_limits().max_samples_per_instance = 1024;
+    reader_ = sub_->create_datareader(topic, q, this, fdds::StatusMask::data_available());
+  }
+  ~ReliableTraceReader() override {
+    sub_->delete_datareader(reader_);
+    p_.native()->delete_subscriber(sub_);
+  }
+  bool ok() const { return reader_ != nullptr; }
+  std::int32_t matched() const {
+    fdds::SubscriptionMatchedStatus s;
+    return rc_ok(reader_->get_subscription_matched_status(s)) ? s.current_count : -1;
+  }
+  std::int32_t incompatible() const {
+    fdds::RequestedIncompatibleQosStatus s;
+    return rc_ok(reader_->get_requested_incompatible_qos_status(s)) ? s.total_count : -1;
+  }
+
+ private:
+  void on_data_available(fdds::DataReader* r) override {
+    fdds::SampleInfo info;
+    while (rc_ok(r->take_next_sample(&sample_, &info)))
+      if (info.valid_data) on_sample_(sample_);
+  }
+  tr::Participant& p_;
+  std::function<void(const msg::Trace&)> on_sample_;
+  fdds::Subscriber* sub_ = nullptr;
+  fdds::DataReader* reader_ = nullptr;
+  msg::Trace sample_{};
+};
+
+// Fast DDS library setting (read when endpoints match), restored afterwards.
+struct IntraprocessOff {
+  eprosima::fastrtps::LibrarySettingsAttributes saved =
+      eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings();
+  IntraprocessOff() {
+    eprosima::fastrtps::LibrarySettingsAttributes off = saved;
+    off.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+    eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(off);
+  }
+  ~IntraprocessOff() { eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(saved); }
+};
+
+struct TraceRig {
+  RobotState s;
+  std::vector<JointCommand> cmd = std::vector<JointCommand>(kN, JointCommand{0, 0, 0, 0, 1.0});
+  TraceInput t;
+  explicit TraceRig(bool lockstep) {
+    s.resize(kN);
+    t.mode = Mode::kActive;
+    t.state = &s;
+    t.command = cmd;
+    t.enabled = true;
+    t.lockstep = lockstep;
+  }
+  // As the loop does: one trace per tick.
+  void tick(DdsIo& io, std::uint64_t k) {
+    t.tick = k;
+    t.now_ns = kLockstepEpochNs + static_cast<std::int64_t>(k) * 1'000'000;
+    io.trace(t);
+  }
+};
+}  // namespace
+
+// Lockstep: the trace writer is reliable. A recorder that takes its samples slowly (2 ms every
+// 4 samples, so it is seconds behind a writer that would finish in milliseconds) gets every one,
+// in order: the writer held the loop back (bounded waits) instead of dropping. A recorder that
+// stops reading entirely costs trace samples (counted), and every wait of the loop stays bounded
+// by trace_block_ns.
+TEST(DdsIo, LockstepTraceIsReliableAndASlowRecorderLosesNothing) {
+  // Within one process Fast DDS hands a sample to a local reader inside write(); turned off, the
+  // recorder gets it over shared memory, as `ciid record` in its own process does.
+  IntraprocessOff cross_process;
+  const std::string ns = "ciid_reliable_trace_test_" + std::to_string(getpid());
+  tr::Participant rec = fake_participant(ns);
+  constexpr int kTicks = 4000;  // more than history (1024) + ring (256) + the reader's 1024
+  std::atomic<int> got{0};
+  std::atomic<bool> in_order{true};
+  std::atomic<bool> stuck{false};
+  ReliableTraceReader slow(rec, [&](const msg::Trace& m) {
+    if (m.tick() != static_cast<std::uint64_t>(got.load())) in_order = false;
+    if (++got % 4 == 0) std::this_thread::sleep_for(2ms);
+    // Second phase: the recorder hangs in its callback (until the end of the test).
+    while (stuck.load()) std::this_thread::sleep_for(1ms);
+  });
+  ASSERT_TRUE(slow.ok());
+  tr::PublisherOptions sp;
+  sp.topic = kLockState;
+  tr::Publisher<msg::RobotState> state_pub(rec, sp);
+  tr::SubscriberOptions<msg::MotorCommand> co;
+  co.topic = kLockCommand;
+  tr::Subscriber<msg::MotorCommand> cmd_sub(rec, co);
+  DdsIoOptions o = options(ns, true);
+  o.trace_block_ns = 1'000'000'000;  // the daemon's default (lockstep.timeout_ms)
+  DdsIo io(o);
+  ASSERT_TRUE(io.wait_for_peers(1, std::chrono::milliseconds(10'000)));
+  ASSERT_TRUE(eventually([&] { return slow.matched() == 1; }, 10s)) << "a reliable reader matches";
+  EXPECT_EQ(slow.incompatible(), 0);
+  EXPECT_TRUE(io.trace_counters().reliable);
+
+  TraceRig rig(true);
+  std::int64_t longest = 0;
+  for (int k = 0; k < kTicks; ++k) {
+    const auto t0 = tr::monotonic_ns();
+    rig.tick(io, static_cast<std::uint64_t>(k));
+    longest = std::max(longest, static_cast<std::int64_t>(tr::monotonic_ns() - t0));
+  }
+  EXPECT_TRUE(eventually([&] { return got.load() >= kTicks; }, 60s));
+  EXPECT_EQ(got.load(), kTicks) << "the slow recorder lost samples";
+  EXPECT_TRUE(in_order.load());
+  // The writer thread counts a write once it returned, which can be after the reader has it.
+  EXPECT_TRUE(eventually([&] { return io.trace_counters().published == kTicks; }, 10s));
+  TraceCounters c = io.trace_counters();
+  EXPECT_EQ(c.dropped, 0u);
+  EXPECT_EQ(c.published, static_cast<std::uint64_t>(kTicks));
+  EXPECT_GT(c.loop_waits, 0u) << "the recorder was never behind: the test did not test back-pressure";
+  ::testing::Test::RecordProperty("loop_waits", std::to_string(c.loop_waits));
+  ::testing::Test::RecordProperty("longest_trace_call_us", std::to_string(longest / 1000));
+
+  // The recorder hangs in its callback (stuck, still matched): samples are dropped and counted,
+  // and no call waits much longer than trace_block_ns (the first full ring waits once, then the
+  // writer is known stalled and the loop drops at once).
+  stuck = true;
+  longest = 0;
+  const auto t_all = tr::monotonic_ns();
+  for (int k = kTicks; k < 2 * kTicks; ++k) {
+    const auto t0 = tr::monotonic_ns();
+    rig.tick(io, static_cast<std::uint64_t>(k));
+    longest = std::max(longest, static_cast<std::int64_t>(tr::monotonic_ns() - t0));
+  }
+  const auto all_ns = static_cast<std::int64_t>(tr::monotonic_ns() - t_all);
+  c = io.trace_counters();
+  EXPECT_GT(c.dropped, 0u);
+  // Generous bounds (a loaded machine): each call within block + 1 s, the whole stuck phase far
+  // below one block per tick (4000 × 1 s).
+  EXPECT_LT(longest, o.trace_block_ns + 1'000'000'000);
+  EXPECT_LT(all_ns, 60'000'000'000);
+  ::testing::Test::RecordProperty("stuck_dropped", std::to_string(c.dropped));
+  stuck = false;
+}
+
+// Real time: the trace stays a best-effort stream. A reliable reader (what `ciid record` offers
+// first) is refused as incompatible, which is how the recorder knows to fall back; a reader whose
+// callback sleeps 5 ms per sample loses samples while the loop's trace calls never wait.
+TEST(DdsIo, RealTimeTraceStaysBestEffortAndASlowReaderNeverHoldsTheLoop) {
+  const std::string ns = "ciid_rt_trace_test_" + std::to_string(getpid());
+  tr::Participant rec = fake_participant(ns);
+  ReliableTraceReader reliable(rec, [](const msg::Trace&) {});
+  ASSERT_TRUE(reliable.ok());
+  std::atomic<int> got{0};
+  tr::SubscriberOptions<msg::Trace> so;
+  so.on_sample = [&](const msg::Trace&) {
+    ++got;
+    std::this_thread::sleep_for(5ms);
+  };
+  tr::Subscriber<msg::Trace> slow(rec, so);
+  tr::Publisher<msg::RobotState> state_pub(rec);
+  tr::Subscriber<msg::MotorCommand> cmd_sub(rec);
+  DdsIo io(options(ns, false));
+  ASSERT_TRUE(io.wait_for_peers(1, std::chrono::milliseconds(10'000)));
+  ASSERT_TRUE(slow.wait_for_matched(1, 10s));
+  ASSERT_TRUE(eventually([&] { return reliable.incompatible() > 0; }, 10s))
+      << "a reliable reader must see the real-time trace writer as incompatible";
+  EXPECT_EQ(reliable.matched(), 0);
+  EXPECT_FALSE(io.trace_counters().reliable);
+
+  constexpr int kTicks = 2000;  // 10 s of the slow reader's time
+  TraceRig rig(false);
+  const auto t0 = tr::monotonic_ns();
+  for (int k = 0; k < kTicks; ++k) rig.tick(io, static_cast<std::uint64_t>(k));
+  const auto took = static_cast<std::int64_t>(tr::monotonic_ns() - t0);
+  ASSERT_TRUE(io.flush_trace(10s));
+  std::this_thread::sleep_for(200ms);
+  const TraceCounters c = io.trace_counters();
+  EXPECT_EQ(c.loop_waits, 0u);
+  EXPECT_LT(took, 2'000'000'000) << "2000 trace calls took " << took / 1'000'000 << " ms: the loop waited";
+  EXPECT_LT(got.load(), kTicks / 2) << "the slow reader got nearly everything: it held the writer back";
+  ::testing::Test::RecordProperty("slow_reader_got", std::to_string(got.load()));
+}
