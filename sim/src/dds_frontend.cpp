@@ -1,7 +1,5 @@
 #include "dds_frontend.hpp"
 
-#include <linux/futex.h>
-#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -11,6 +9,7 @@
 
 #include "ciid/common/config_error.hpp"
 #include "ciid/transport/endpoints.hpp"
+#include "ciid/transport/futex.hpp"
 #include "ciid/transport/participant.hpp"
 
 namespace ciid::sim {
@@ -26,13 +25,8 @@ constexpr tr::TopicSpec kLockstepBase{"ciid/base_state", tr::QosClass::diagnosti
 constexpr tr::TopicSpec kLockstepCommand{"ciid/command", tr::QosClass::diagnostics};
 constexpr std::int64_t kMaxSleepNs = 10'000'000;  // a stop request is seen within this
 
-void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t seen, std::int64_t ns) noexcept {
-  timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
-  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT_PRIVATE, seen, &ts, nullptr, 0);
-}
-void futex_wake(std::atomic<std::uint32_t>& word) noexcept {
-  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
-}
+using ciid::transport::futex_wait;
+using ciid::transport::futex_wake;
 }  // namespace
 
 struct DdsFrontend::Impl {

@@ -22,54 +22,13 @@
 #include "ciid/daemon/dds_io.hpp"
 #include "ciid/transport/endpoints.hpp"
 #include "ciid/transport/participant.hpp"
+#include "dds_io_fixture.hpp"
 
 using namespace ciid::daemon;
 using namespace std::chrono_literals;
 namespace tr = ciid::transport;
 namespace msg = ciid::transport::msg;
-
-namespace {
-constexpr std::size_t kN = 3;
-
-template <class Cond>
-bool eventually(Cond c, std::chrono::milliseconds timeout = 5000ms) {
-  const auto end = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < end) {
-    if (c()) return true;
-    std::this_thread::sleep_for(1ms);
-  }
-  return c();
-}
-CommandLimits limits() {
-  CommandLimits l;
-  l.tau_max = 10;
-  l.kp_max = 100;
-  l.kd_max = 5;
-  l.q_min = -2;
-  l.q_max = 2;
-  l.dq_max = 20;
-  l.damping_kd = 0.7;
-  return l;
-}
-tr::Participant fake_participant(const std::string& ns) {
-  tr::ParticipantOptions po;
-  po.ns = ns;
-  po.name = "fake-peer";
-  return tr::Participant(po);
-}
-DdsIoOptions options(const std::string& ns, bool lockstep) {
-  DdsIoOptions o;
-  o.ns = ns;
-  o.joints = kN;
-  o.limits.assign(kN, limits());
-  o.lockstep = lockstep;
-  o.base_deadline_ns = 50'000'000;
-  return o;
-}
-// The endpoints of a lockstep simulator (reliable; see DdsIo).
-constexpr tr::TopicSpec kLockState{"ciid/state", tr::QosClass::diagnostics};
-constexpr tr::TopicSpec kLockCommand{"ciid/command", tr::QosClass::diagnostics};
-}  // namespace
+using namespace ciid::test;
 
 namespace {
 namespace fdds = eprosima::fastdds::dds;

@@ -1,7 +1,5 @@
 #include "ciid/daemon/dds_io.hpp"
 
-#include <linux/futex.h>
-#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -11,6 +9,7 @@
 
 #include "ciid/daemon/target_queue.hpp"
 #include "ciid/transport/endpoints.hpp"
+#include "ciid/transport/futex.hpp"
 #include "ciid/transport/handoff.hpp"
 #include "ciid/transport/participant.hpp"
 #include "reliable_trace.hpp"
@@ -88,13 +87,8 @@ constexpr std::int64_t kResendNs = 100'000'000;
 // Longest single futex sleep, so a stop request is seen promptly.
 constexpr std::int64_t kMaxSleepNs = 10'000'000;
 
-void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t seen, std::int64_t ns) noexcept {
-  timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
-  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT_PRIVATE, seen, &ts, nullptr, 0);
-}
-void futex_wake(std::atomic<std::uint32_t>& word) noexcept {
-  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
-}
+using ciid::transport::futex_wait;
+using ciid::transport::futex_wake;
 static_assert(sizeof(std::atomic<std::uint32_t>) == sizeof(std::uint32_t));
 
 template <class T>

@@ -1,7 +1,5 @@
 #include "reliable_trace.hpp"
 
-#include <linux/futex.h>
-#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -18,6 +16,7 @@
 #include <ciid_msgsPubSubTypes.h>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/transport/futex.hpp"
 
 namespace ciid::daemon {
 
@@ -57,13 +56,8 @@ dds::DataWriterQos trace_qos(std::int64_t block_ns) {
   return q;
 }
 
-void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t seen, std::int64_t ns) noexcept {
-  timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
-  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT_PRIVATE, seen, &ts, nullptr, 0);
-}
-void futex_wake(std::atomic<std::uint32_t>& word) noexcept {
-  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
-}
+using ciid::transport::futex_wait;
+using ciid::transport::futex_wake;
 
 }  // namespace
 
