@@ -14,6 +14,7 @@
 
 #include "ciid/common/config_error.hpp"
 #include "ciid/qpcc/qpcc.hpp"
+#include "ciid/qpcc/settings_yaml.hpp"
 #include "command_registry.hpp"
 
 namespace {
@@ -156,103 +157,7 @@ qp::Settings read_settings(const std::string& path) {
     throw ConfigError(path, "", std::string("not valid YAML: ") + e.what());
   }
   if (root.IsNull()) return s;
-  if (!root.IsMap()) throw ConfigError(path, "", "expected a mapping of setting: value");
-  for (const auto& kv : root) {
-    if (!kv.first.IsScalar()) throw ConfigError(path, "", "setting names must be plain words");
-    const std::string key = kv.first.as<std::string>();
-    const YAML::Node& v = kv.second;
-    const auto num = [&](double& dst) {
-      try {
-        dst = v.as<double>();
-      } catch (const YAML::Exception&) {
-        throw ConfigError(path, key, "expected a number");
-      }
-    };
-    const auto boolean = [&](bool& dst) {
-      try {
-        dst = v.as<bool>();
-      } catch (const YAML::Exception&) {
-        throw ConfigError(path, key, "expected true or false");
-      }
-    };
-    const auto integer = [&](int& dst) {
-      try {
-        dst = v.as<int>();
-      } catch (const YAML::Exception&) {
-        throw ConfigError(path, key, "expected an integer");
-      }
-    };
-    if (key == "eps_abs")
-      num(s.eps_abs);
-    else if (key == "eps_rel")
-      num(s.eps_rel);
-    else if (key == "max_iter")
-      integer(s.max_iter);
-    else if (key == "max_outer_iter")
-      integer(s.max_outer_iter);
-    else if (key == "max_inner_iter")
-      integer(s.max_inner_iter);
-    else if (key == "time_limit_us")
-      num(s.time_limit_us);
-    else if (key == "penalty_init")
-      num(s.penalty_init);
-    else if (key == "penalty_increase")
-      num(s.penalty_increase);
-    else if (key == "penalty_max")
-      num(s.penalty_max);
-    else if (key == "bcl_alpha")
-      num(s.bcl_alpha);
-    else if (key == "bcl_beta")
-      num(s.bcl_beta);
-    else if (key == "bcl_eta_init")
-      num(s.bcl_eta_init);
-    else if (key == "bcl_omega_init")
-      num(s.bcl_omega_init);
-    else if (key == "mode_penalty_ratio")
-      num(s.mode_penalty_ratio);
-    else if (key == "polish_stable_iter")
-      integer(s.polish_stable_iter);
-    else if (key == "polish_max_solves")
-      integer(s.polish_max_solves);
-    else if (key == "explore_directions")
-      integer(s.explore_directions);
-    else if (key == "explore_pairs_max_contacts")
-      integer(s.explore_pairs_max_contacts);
-    else if (key == "explore_max_solves")
-      integer(s.explore_max_solves);
-    else if (key == "warm_start")
-      boolean(s.warm_start);
-    else if (key == "polish")
-      boolean(s.polish);
-    else if (key == "polish_try_stick")
-      boolean(s.polish_try_stick);
-    else if (key == "explore_cold")
-      boolean(s.explore_cold);
-    else if (key == "explore_warm")
-      boolean(s.explore_warm);
-    else {
-      throw ConfigError(path, key, "unknown setting");
-    }
-  }
-  if (!(s.eps_abs >= 0 && s.eps_rel >= 0 && s.eps_abs + s.eps_rel > 0))
-    throw ConfigError(path, "eps_abs", "tolerances must be >= 0 and not both 0");
-  if (s.max_iter <= 0) throw ConfigError(path, "max_iter", "must be > 0");
-  if (s.max_outer_iter <= 0) throw ConfigError(path, "max_outer_iter", "must be > 0");
-  if (s.max_inner_iter <= 0) throw ConfigError(path, "max_inner_iter", "must be > 0");
-  if (!(s.penalty_init > 0)) throw ConfigError(path, "penalty_init", "must be > 0");
-  if (!(s.penalty_increase > 1)) throw ConfigError(path, "penalty_increase", "must be > 1");
-  if (!(s.penalty_max >= 1)) throw ConfigError(path, "penalty_max", "must be >= 1");
-  if (!(s.bcl_eta_init > 0)) throw ConfigError(path, "bcl_eta_init", "must be > 0");
-  if (!(s.bcl_omega_init > 0)) throw ConfigError(path, "bcl_omega_init", "must be > 0");
-  if (!(s.time_limit_us >= 0)) throw ConfigError(path, "time_limit_us", "must be >= 0");
-  if (s.polish_stable_iter <= 0) throw ConfigError(path, "polish_stable_iter", "must be > 0");
-  if (s.polish_max_solves <= 0) throw ConfigError(path, "polish_max_solves", "must be > 0");
-  if (s.explore_directions <= 0) throw ConfigError(path, "explore_directions", "must be > 0");
-  if (s.explore_pairs_max_contacts < 0) throw ConfigError(path, "explore_pairs_max_contacts", "must be >= 0");
-  if (s.explore_max_solves < 0) throw ConfigError(path, "explore_max_solves", "must be >= 0");
-  if ((s.explore_cold || s.explore_warm) && !s.polish)
-    throw ConfigError(path, s.explore_cold ? "explore_cold" : "explore_warm",
-                      "the neighbourhood search needs polish: true");
+  qp::apply_settings_yaml(root, s, path, "");
   return s;
 }
 

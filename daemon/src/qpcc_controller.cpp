@@ -5,11 +5,11 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <map>
 #include <set>
 
 #include "ciid/common/config_error.hpp"
 #include "ciid/daemon/builtin.hpp"
+#include "ciid/qpcc/settings_yaml.hpp"
 
 namespace ciid::daemon {
 
@@ -85,94 +85,6 @@ std::vector<double> gain_list(const YAML::Node& c, const char* name, std::size_t
     if (!std::isfinite(x) || x < 0) throw ConfigError(file, key, "gains must be finite and >= 0");
   return v;
 }
-// controller.solver: overrides of the controller file's QPCC settings, any qpcc::Settings key (the
-// list of `ciid solve --settings`), so `--set controller.solver.polish_try_stick=true` works on a
-// daemon without editing the shared controller file. Validated as `ciid solve` validates them.
-void apply_solver_overrides(const YAML::Node& node, qpcc::Settings& s, const std::string& file) {
-  if (!node.IsMap()) throw ConfigError(file, "controller.solver", "expected a mapping of setting: value");
-  for (const auto& kv : node) {
-    const std::string name = kv.first.as<std::string>();
-    const std::string key = "controller.solver." + name;
-    const YAML::Node& v = kv.second;
-    auto num = [&](double& dst) {
-      try {
-        dst = v.as<double>();
-      } catch (const YAML::Exception&) {
-        throw ConfigError(file, key, "expected a number");
-      }
-      if (!std::isfinite(dst)) throw ConfigError(file, key, "must be finite");
-    };
-    auto integer = [&](int& dst) {
-      try {
-        dst = v.as<int>();
-      } catch (const YAML::Exception&) {
-        throw ConfigError(file, key, "expected an integer");
-      }
-    };
-    auto boolean = [&](bool& dst) {
-      try {
-        dst = v.as<bool>();
-      } catch (const YAML::Exception&) {
-        throw ConfigError(file, key, "expected true or false");
-      }
-    };
-    const std::map<std::string, double*> nums{{"eps_abs", &s.eps_abs},
-                                              {"eps_rel", &s.eps_rel},
-                                              {"time_limit_us", &s.time_limit_us},
-                                              {"penalty_init", &s.penalty_init},
-                                              {"penalty_increase", &s.penalty_increase},
-                                              {"penalty_max", &s.penalty_max},
-                                              {"bcl_alpha", &s.bcl_alpha},
-                                              {"bcl_beta", &s.bcl_beta},
-                                              {"bcl_eta_init", &s.bcl_eta_init},
-                                              {"bcl_omega_init", &s.bcl_omega_init},
-                                              {"mode_penalty_ratio", &s.mode_penalty_ratio}};
-    const std::map<std::string, int*> ints{{"max_iter", &s.max_iter},
-                                           {"max_outer_iter", &s.max_outer_iter},
-                                           {"max_inner_iter", &s.max_inner_iter},
-                                           {"polish_stable_iter", &s.polish_stable_iter},
-                                           {"polish_max_solves", &s.polish_max_solves},
-                                           {"explore_directions", &s.explore_directions},
-                                           {"explore_pairs_max_contacts", &s.explore_pairs_max_contacts},
-                                           {"explore_max_solves", &s.explore_max_solves}};
-    const std::map<std::string, bool*> bools{{"warm_start", &s.warm_start},
-                                             {"polish", &s.polish},
-                                             {"polish_try_stick", &s.polish_try_stick},
-                                             {"explore_cold", &s.explore_cold},
-                                             {"explore_warm", &s.explore_warm}};
-    if (auto n = nums.find(name); n != nums.end())
-      num(*n->second);
-    else if (auto i = ints.find(name); i != ints.end())
-      integer(*i->second);
-    else if (auto b = bools.find(name); b != bools.end())
-      boolean(*b->second);
-    else
-      throw ConfigError(file, key,
-                        "unknown solver setting (see docs/qpcc.md, the keys of `ciid solve --settings`)");
-  }
-  auto bad = [&](const char* name, const char* why) {
-    throw ConfigError(file, std::string("controller.solver.") + name, why);
-  };
-  if (!(s.eps_abs >= 0 && s.eps_rel >= 0 && s.eps_abs + s.eps_rel > 0))
-    bad("eps_abs", "tolerances must be >= 0 and not both 0");
-  if (s.max_iter <= 0) bad("max_iter", "must be > 0");
-  if (s.max_outer_iter <= 0) bad("max_outer_iter", "must be > 0");
-  if (s.max_inner_iter <= 0) bad("max_inner_iter", "must be > 0");
-  if (!(s.penalty_init > 0)) bad("penalty_init", "must be > 0");
-  if (!(s.penalty_increase > 1)) bad("penalty_increase", "must be > 1");
-  if (!(s.penalty_max >= 1)) bad("penalty_max", "must be >= 1");
-  if (!(s.bcl_eta_init > 0)) bad("bcl_eta_init", "must be > 0");
-  if (!(s.bcl_omega_init > 0)) bad("bcl_omega_init", "must be > 0");
-  if (!(s.time_limit_us >= 0)) bad("time_limit_us", "must be >= 0");
-  if (!(s.mode_penalty_ratio >= 1)) bad("mode_penalty_ratio", "must be >= 1");
-  if (s.polish_stable_iter <= 0) bad("polish_stable_iter", "must be > 0");
-  if (s.polish_max_solves <= 0) bad("polish_max_solves", "must be > 0");
-  if (s.explore_directions <= 0) bad("explore_directions", "must be > 0");
-  if (s.explore_pairs_max_contacts < 0) bad("explore_pairs_max_contacts", "must be >= 0");
-  if (s.explore_max_solves < 0) bad("explore_max_solves", "must be >= 0");
-  if ((s.explore_cold || s.explore_warm) && !s.polish)
-    bad(s.explore_cold ? "explore_cold" : "explore_warm", "the neighbourhood search needs polish: true");
-}
 }  // namespace
 
 std::unique_ptr<QpccController> QpccController::from_config(const DaemonConfig& cfg) {
@@ -194,7 +106,9 @@ std::unique_ptr<QpccController> QpccController::from_config(const DaemonConfig& 
       new control::Controller(control::Controller::from_yaml(path.string())));
   if (const YAML::Node sv = c["solver"]; sv.IsDefined() && !sv.IsNull()) {
     qpcc::Settings st = ctrl->settings().solver;  // the controller file's, then the overrides
-    apply_solver_overrides(sv, st, file);
+    // controller.solver: any qpcc::Settings key over the controller file's (the keys of
+    // `ciid solve --settings`), so `--set controller.solver.polish_try_stick=true` needs no file edit.
+    qpcc::apply_settings_yaml(sv, st, file, "controller.solver");
     ctrl->set_solver_settings(st);
   }
 
