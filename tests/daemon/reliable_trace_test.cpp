@@ -19,6 +19,7 @@
 
 #include <ciid_msgsPubSubTypes.h>
 
+#include "alloc_counter.hpp"
 #include "ciid/daemon/dds_io.hpp"
 #include "ciid/transport/endpoints.hpp"
 #include "ciid/transport/participant.hpp"
@@ -152,11 +153,18 @@ TEST(DdsIo, LockstepTraceIsReliableAndASlowRecorderLosesNothing) {
 
   TraceRig rig(true);
   std::int64_t longest = 0;
-  for (int k = 0; k < kTicks; ++k) {
-    const auto t0 = tr::monotonic_ns();
-    rig.tick(io, static_cast<std::uint64_t>(k));
-    longest = std::max(longest, static_cast<std::int64_t>(tr::monotonic_ns() - t0));
+  std::size_t allocations = 0;
+  {
+    // The loop's side of the reliable writer (ring push, bounded futex wait) allocates nothing.
+    ciid::test::AllocationScope loop_thread;
+    for (int k = 0; k < kTicks; ++k) {
+      const auto t0 = tr::monotonic_ns();
+      rig.tick(io, static_cast<std::uint64_t>(k));
+      longest = std::max(longest, static_cast<std::int64_t>(tr::monotonic_ns() - t0));
+    }
+    allocations = loop_thread.count();
   }
+  EXPECT_EQ(allocations, 0u) << "the lockstep trace allocated in the loop";
   EXPECT_TRUE(eventually([&] { return got.load() >= kTicks; }, 60s));
   EXPECT_EQ(got.load(), kTicks) << "the slow recorder lost samples";
   EXPECT_TRUE(in_order.load());
@@ -219,7 +227,11 @@ TEST(DdsIo, RealTimeTraceStaysBestEffortAndASlowReaderNeverHoldsTheLoop) {
   constexpr int kTicks = 2000;  // 10 s of the slow reader's time
   TraceRig rig(false);
   const auto t0 = tr::monotonic_ns();
-  for (int k = 0; k < kTicks; ++k) rig.tick(io, static_cast<std::uint64_t>(k));
+  {
+    ciid::test::AllocationScope loop_thread;
+    for (int k = 0; k < kTicks; ++k) rig.tick(io, static_cast<std::uint64_t>(k));
+    EXPECT_EQ(loop_thread.count(), 0u) << "the real-time trace allocated in the loop";
+  }
   const auto took = static_cast<std::int64_t>(tr::monotonic_ns() - t0);
   ASSERT_TRUE(io.flush_trace(10s));
   std::this_thread::sleep_for(200ms);
