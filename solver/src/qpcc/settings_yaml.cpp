@@ -21,6 +21,7 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
                                             {"bcl_beta", &s.bcl_beta},
                                             {"bcl_eta_init", &s.bcl_eta_init},
                                             {"bcl_omega_init", &s.bcl_omega_init},
+                                            {"bcl_restart_ratio", &s.bcl_restart_ratio},
                                             {"mode_penalty_ratio", &s.mode_penalty_ratio}};
   const std::map<std::string, int*> ints{{"max_iter", &s.max_iter},
                                          {"max_outer_iter", &s.max_outer_iter},
@@ -59,6 +60,8 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
   if (!(s.penalty_max >= 1)) bad("penalty_max", "must be >= 1");
   if (!(s.bcl_eta_init > 0)) bad("bcl_eta_init", "must be > 0");
   if (!(s.bcl_omega_init > 0)) bad("bcl_omega_init", "must be > 0");
+  if (!(s.bcl_restart_ratio == 0 || s.bcl_restart_ratio > 1))
+    bad("bcl_restart_ratio", "must be 0 (never) or > 1");
   if (!(s.time_limit_us >= 0)) bad("time_limit_us", "must be >= 0");
   if (!(s.mode_penalty_ratio >= 1)) bad("mode_penalty_ratio", "must be >= 1");
   if (s.polish_stable_iter <= 0) bad("polish_stable_iter", "must be > 0");

@@ -40,7 +40,8 @@ bool settings_valid(const Settings& s) {
          std::isfinite(s.eps_rel) && s.max_iter > 0 && s.max_outer_iter > 0 && s.max_inner_iter > 0 &&
          s.time_limit_us >= 0 && s.penalty_init > 0 && std::isfinite(s.penalty_init) &&
          s.penalty_increase > 1 && std::isfinite(s.penalty_increase) && s.penalty_max >= 1 &&
-         s.bcl_alpha >= 0 && s.bcl_beta >= 0 && s.bcl_eta_init > 0 && s.bcl_omega_init > 0;
+         s.bcl_alpha >= 0 && s.bcl_beta >= 0 && s.bcl_eta_init > 0 && s.bcl_omega_init > 0 &&
+         (s.bcl_restart_ratio == 0 || s.bcl_restart_ratio > 1);
 }
 
 void zero_results(Results& r) {
@@ -278,8 +279,14 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
     }
     for (Index i = 0; i < nc; ++i) {
       const Mode m = w.modes[static_cast<std::size_t>(i)];
+      // A breaking contact projected onto σ̂_N = 0 (its velocity penetrates) sits on σ_N ≥ 0:
+      // its σ is constrained like a sticking one's. With the free-block profile the penetration
+      // was weighed ratio times lighter than the other contacts' rows and never enforced: on
+      // unstructured 16-contact problems the iteration settled with several contacts penetrating
+      // (docs/qpcc.md, "Random nc = 16").
+      const bool clipped = m == Mode::Break && sh[3 * i + 2] == 0;
       const double pl = m == Mode::Break ? prof_hi : (m == Mode::Stick ? prof_lo : 1.0);
-      const double ps = m == Mode::Stick ? prof_hi : (m == Mode::Break ? prof_lo : 1.0);
+      const double ps = m == Mode::Stick || clipped ? prof_hi : (m == Mode::Break ? prof_lo : 1.0);
       w.pen_prof.segment<3>(na + 3 * i).setConstant(pl);
       w.rho_prof.segment<3>(3 * i).setConstant(ps);
     }
@@ -421,6 +428,18 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
       eta_k = std::max(eta_k / std::pow(mu_bcl, st.bcl_beta), 0.1 * eps_floor);
       omega_k = std::max(omega_k / mu_bcl, 0.1 * eps_floor);
     } else {
+      // Raised this far without meeting the schedule: the iteration is stuck at a point where the
+      // copies cannot meet (a local minimum of the splitting gap, typically a contact in the wrong
+      // mode) and larger penalties only freeze it there. Start the raises over, keeping the
+      // iterate, multipliers and mode profile, as a warm start does.
+      if (st.bcl_restart_ratio > 0 && max_ratio() >= st.bcl_restart_ratio) {
+        w.pen_bcl.setOnes();
+        w.rho_bcl.setOnes();
+        if (update_penalties()) {
+          if (!factor(w)) return fail(Status::NumericalFailure);
+          ++r.factorizations;
+        }
+      }
       mu_bcl = st.penalty_increase * max_ratio();
       eta_k = st.bcl_eta_init / std::pow(mu_bcl, st.bcl_alpha);
       omega_k = st.bcl_omega_init / mu_bcl;

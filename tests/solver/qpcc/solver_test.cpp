@@ -460,12 +460,13 @@ TEST(QpccSolve, PolishedWarmStartMatchesTheAlmAndSkipsItsIterations) {
 // contact rows on 15 velocities. The optimum slides about ten contacts, i.e. 20 velocity rows on a
 // velocity space of rank 15, so a piece at fixed sliding angles is empty except at the angles
 // the velocities dictate: the polish must let the directions follow the velocities. Before it
-// did, no tick was solved (the ALM stops at max_iter with its dual residual creeping). Asserted
-// after the first ticks (cold and the first warm ones may still stop at max_iter): solved,
-// NCP-feasible, the directions stationary, never worse than the ALM alone where that is
-// NCP-feasible, and no allocation.
+// did, no tick was solved (the ALM stops at max_iter with its dual residual creeping). Seeds 2,
+// 3, 6 and 8 of the same generator were solved on no tick until session 6 (the ALM settled with
+// breaking contacts penetrating, docs/qpcc.md). Asserted after the first ticks (cold and the
+// first warm ones may still stop at max_iter): solved, NCP-feasible, the directions stationary,
+// never worse than the ALM alone where that is NCP-feasible, and no allocation.
 TEST(QpccSolve, SixteenUnstructuredContactsAreSolvedWarm) {
-  for (const unsigned seed : {1234u, 1u}) {
+  for (const unsigned seed : {1234u, 1u, 2u, 3u, 6u, 8u}) {
     std::mt19937 rng(seed);
     const Problem base = test::random_problem(rng, 12, 16, 18, true);
     Solver solver(base.dims()), alm(base.dims());
@@ -502,14 +503,16 @@ TEST(QpccSolve, SixteenUnstructuredContactsAreSolvedWarm) {
       EXPECT_LE(r.complementarity, 1e-6 * scale) << "seed " << seed << " tick " << k;
       int sliding = 0;
       for (const Mode m : r.modes) sliding += m == Mode::Slide;
-      // Seed 1234 is the degenerate case (≥ 8 sliding: ≥ 16 velocity rows on rank 15), seed 1 a
-      // second instance (5 sliding).
-      EXPECT_GE(sliding, seed == 1234u ? 8 : 5) << "seed " << seed << " tick " << k;
+      // Seed 1234 is the degenerate case (≥ 8 sliding: ≥ 16 velocity rows on rank 15); the
+      // others slide at least 4 contacts.
+      EXPECT_GE(sliding, seed == 1234u ? 8 : 4) << "seed " << seed << " tick " << k;
       // Independent check of the objective at the returned impulses.
       VectorXd x(12 + 48);
       x << r.lambda_a, r.lambda_c;
       EXPECT_NEAR(r.objective, test::objective(solver.problem, x), 1e-9 * (1 + std::abs(r.objective)));
-      if (alm.results.complementarity <= 1e-6 * (1 + alm.results.lambda_c.lpNorm<Eigen::Infinity>())) {
+      // Off the NCP set by ε the objective can lie below the optimum by about |multiplier|·ε
+      // (multipliers ~10 here): only nearly exact ALM points are a fair comparison.
+      if (alm.results.complementarity <= 1e-7 * (1 + alm.results.lambda_c.lpNorm<Eigen::Infinity>())) {
         ++compared;
         EXPECT_LE(r.objective, alm.results.objective + 1e-6 * (1 + std::abs(alm.results.objective)))
             << "seed " << seed << " tick " << k;
@@ -518,7 +521,9 @@ TEST(QpccSolve, SixteenUnstructuredContactsAreSolvedWarm) {
     std::printf("seed %u: %d/%d solved after tick %d, %d compared with a feasible ALM point\n", seed, solved,
                 kTicks - kFirst, kFirst, compared);
     EXPECT_EQ(allocations, 0u);
-    EXPECT_GE(compared, 1) << "seed " << seed;
+    // The ALM alone gets NCP-feasible on seeds 1234 and 1 only (on the others it stops at
+    // max_iter off the NCP set: the polish's piece is then the only solution found).
+    if (seed == 1234u || seed == 1u) EXPECT_GE(compared, 1) << "seed " << seed;
   }
 }
 
