@@ -2,11 +2,12 @@
 #include <filesystem>
 #include <set>
 
-#include "ciid/common/yaml_read.hpp"
 #include "ciid/common/config_error.hpp"
+#include "ciid/common/yaml_read.hpp"
 #include "ciid/control/controller.hpp"
 #include "ciid/dynamics/algorithms.hpp"
 #include "ciid/dynamics/urdf.hpp"
+#include "ciid/qpcc/settings_yaml.hpp"
 
 namespace ciid::control {
 
@@ -303,49 +304,9 @@ Controller Controller::from_yaml(const std::string& file) {
     cs.joint_limit_weight = read_double(jl, file, "joint_limits", "weight", cs.joint_limit_weight);
     if (!(cs.joint_limit_weight > 0.0)) throw ConfigError(file, "joint_limits.weight", "must be > 0");
   }
-  if (const YAML::Node s = root["solver"]) {
-    check_keys(s, file, "solver",
-               {"eps_abs", "eps_rel", "max_iter", "max_outer_iter", "max_inner_iter", "time_limit_us",
-                "warm_start", "penalty_init", "penalty_increase", "mode_penalty_ratio", "polish",
-                "polish_stable_iter", "polish_max_solves", "explore_cold", "explore_warm",
-                "explore_directions", "explore_pairs_max_contacts", "explore_max_solves"});
-    if (s["max_inner_iter"])
-      cs.solver.max_inner_iter = read_int(s["max_inner_iter"], file, "solver.max_inner_iter");
-    cs.solver.penalty_init = read_double(s, file, "solver", "penalty_init", cs.solver.penalty_init);
-    cs.solver.penalty_increase =
-        read_double(s, file, "solver", "penalty_increase", cs.solver.penalty_increase);
-    cs.solver.mode_penalty_ratio =
-        read_double(s, file, "solver", "mode_penalty_ratio", cs.solver.mode_penalty_ratio);
-    if (!(cs.solver.penalty_init > 0.0) || !(cs.solver.penalty_increase > 1.0) ||
-        !(cs.solver.mode_penalty_ratio >= 1.0))
-      throw ConfigError(file, "solver",
-                        "penalty_init must be > 0, penalty_increase > 1, mode_penalty_ratio >= 1");
-    cs.solver.eps_abs = read_double(s, file, "solver", "eps_abs", cs.solver.eps_abs);
-    cs.solver.eps_rel = read_double(s, file, "solver", "eps_rel", cs.solver.eps_rel);
-    if (s["max_iter"]) cs.solver.max_iter = read_int(s["max_iter"], file, "solver.max_iter");
-    if (s["max_outer_iter"])
-      cs.solver.max_outer_iter = read_int(s["max_outer_iter"], file, "solver.max_outer_iter");
-    cs.solver.time_limit_us = read_double(s, file, "solver", "time_limit_us", 0.0);
-    if (s["warm_start"]) cs.solver.warm_start = read_bool(s["warm_start"], file, "solver.warm_start");
-    const auto read_count = [&](const char* k, int& dst, int lo) {
-      if (!s[k]) return;
-      dst = read_int(s[k], file, std::string("solver.") + k);
-      if (dst < lo) throw ConfigError(file, std::string("solver.") + k, "must be >= " + std::to_string(lo));
-    };
-    if (s["polish"]) cs.solver.polish = read_bool(s["polish"], file, "solver.polish");
-    read_count("polish_stable_iter", cs.solver.polish_stable_iter, 1);
-    read_count("polish_max_solves", cs.solver.polish_max_solves, 1);
-    if (s["explore_cold"]) cs.solver.explore_cold = read_bool(s["explore_cold"], file, "solver.explore_cold");
-    if (s["explore_warm"]) cs.solver.explore_warm = read_bool(s["explore_warm"], file, "solver.explore_warm");
-    read_count("explore_directions", cs.solver.explore_directions, 1);
-    read_count("explore_pairs_max_contacts", cs.solver.explore_pairs_max_contacts, 0);
-    read_count("explore_max_solves", cs.solver.explore_max_solves, 1);
-    if ((cs.solver.explore_cold || cs.solver.explore_warm) && !cs.solver.polish)
-      throw ConfigError(file, "solver.explore_cold", "the neighbourhood search needs solver.polish: true");
-    if (!(cs.solver.eps_abs >= 0.0) || !(cs.solver.eps_rel >= 0.0) || cs.solver.max_iter < 1 ||
-        cs.solver.max_outer_iter < 1 || cs.solver.time_limit_us < 0.0)
-      throw ConfigError(file, "solver", "tolerances and time limit must be >= 0, iteration limits >= 1");
-  }
+  // The QPCC settings: the reader `ciid solve` and the daemon's controller.solver overrides use,
+  // so every qpcc::Settings key is accepted here too, with the same checks and messages.
+  if (const YAML::Node s = root["solver"]) qpcc::apply_settings_yaml(s, cs.solver, file, "solver");
 
   // Tasks.
   std::vector<TaskSpec> tasks;

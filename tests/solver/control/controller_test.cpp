@@ -382,8 +382,52 @@ TEST(Controller, ConfigErrorsNameTheKey) {
       error_key_of("panda_sanding.yaml", "links: [sanding_pad]\n    mode", "links: [panda_hand]\n    mode"),
       "tasks[2].links[0]");
   EXPECT_EQ(error_key_of("panda_free_space.yaml", "tasks:", "taks:"), "taks");
+  // The solver block takes every qpcc::Settings key, through the reader `ciid solve` uses.
+  EXPECT_EQ(error_key_of("panda_free_space.yaml", "  max_iter: 3000", "  max_itre: 3000", &reason),
+            "solver.max_itre");
+  EXPECT_NE(reason.find("unknown setting"), std::string::npos) << reason;
+  EXPECT_EQ(error_key_of("panda_free_space.yaml", "  max_iter: 3000", "  max_iter: 1.5"), "solver.max_iter");
+  EXPECT_EQ(error_key_of("panda_free_space.yaml", "  max_iter: 3000", "  max_iter: 0"), "solver.max_iter");
+  EXPECT_EQ(error_key_of("panda_free_space.yaml", "  max_iter: 3000", "  polish_try_stick: maybe"),
+            "solver.polish_try_stick");
+  EXPECT_EQ(error_key_of("panda_free_space.yaml", "  max_iter: 3000", "  penalty_increase: 1"),
+            "solver.penalty_increase");
+  EXPECT_EQ(error_key_of("panda_free_space.yaml", "  max_iter: 3000", "  bcl_restart_ratio: 0.5"),
+            "solver.bcl_restart_ratio");
+  EXPECT_EQ(
+      error_key_of("panda_free_space.yaml", "  max_iter: 3000", "  polish: false\n  explore_cold: true"),
+      "solver.explore_cold");
   // A working file loads.
   EXPECT_EQ(error_key_of("panda_free_space.yaml", "weight: 100", "weight: 100"), "<none>");
+}
+
+// Keys the solver block did not accept before it used qpcc::apply_settings_yaml: they reach the
+// controller's settings, the others keep their values.
+TEST(Controller, SolverBlockTakesEveryQpccSetting) {
+  std::ifstream in(cfg("panda_free_space.yaml"));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string from = "  max_iter: 3000\n";
+  const auto pos = text.find(from);
+  ASSERT_NE(pos, std::string::npos);
+  text.replace(pos, from.size(),
+               "  max_iter: 1234\n  polish_try_stick: true\n  penalty_max: 1.0e7\n  bcl_alpha: 0.2\n"
+               "  bcl_beta: 0.8\n  bcl_eta_init: 5\n  bcl_omega_init: 0.5\n  bcl_restart_ratio: 0\n");
+  const std::string path = cfg("test_tmp_solver_block.yaml");
+  std::ofstream(path) << text;
+  const Controller c = Controller::from_yaml(path);
+  std::filesystem::remove(path);
+  const ciid::qpcc::Settings& s = c.settings().solver;
+  EXPECT_EQ(s.max_iter, 1234);
+  EXPECT_TRUE(s.polish_try_stick);
+  EXPECT_EQ(s.penalty_max, 1e7);
+  EXPECT_EQ(s.bcl_alpha, 0.2);
+  EXPECT_EQ(s.bcl_beta, 0.8);
+  EXPECT_EQ(s.bcl_eta_init, 5.0);
+  EXPECT_EQ(s.bcl_omega_init, 0.5);
+  EXPECT_EQ(s.bcl_restart_ratio, 0.0);
+  EXPECT_EQ(s.penalty_init, 1e-5);  // from the file, unchanged
+  EXPECT_EQ(s.mode_penalty_ratio, 1e6);
+  EXPECT_EQ(s.max_inner_iter, ciid::qpcc::Settings{}.max_inner_iter);  // not in the file: default
 }
 
 TEST(Controller, InvalidStateGivesZeroTorques) {

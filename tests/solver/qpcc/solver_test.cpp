@@ -523,7 +523,9 @@ TEST(QpccSolve, SixteenUnstructuredContactsAreSolvedWarm) {
     EXPECT_EQ(allocations, 0u);
     // The ALM alone gets NCP-feasible on seeds 1234 and 1 only (on the others it stops at
     // max_iter off the NCP set: the polish's piece is then the only solution found).
-    if (seed == 1234u || seed == 1u) EXPECT_GE(compared, 1) << "seed " << seed;
+    if (seed == 1234u || seed == 1u) {
+      EXPECT_GE(compared, 1) << "seed " << seed;
+    }
   }
 }
 
