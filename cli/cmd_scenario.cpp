@@ -781,6 +781,9 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   tr::SubscriberOptions<msg::Trace> so;
   so.limits.joints = static_cast<std::uint32_t>(joints.size());
   so.on_sample = [&feed](const msg::Trace& t) { feed.on_trace(t); };
+  // Every tick, also under load: the daemon's lockstep trace is reliable, and a feed that falls
+  // behind holds its writer back (the script observes every tick; a lost one changes the run).
+  so.lossless = true;
   auto trace_sub = std::make_unique<tr::Subscriber<msg::Trace>>(*part, so);
   const long steps = std::lround(sc.duration / c.settings().dt) + 1;  // + 1: the step after the last row
   std::thread streamer([&] {

@@ -6,18 +6,10 @@
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
-#include <fastdds/dds/domain/DomainParticipant.hpp>
-#include <fastdds/dds/subscriber/DataReader.hpp>
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
-#include <fastdds/dds/subscriber/Subscriber.hpp>
-#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
-#include <fastdds/dds/topic/Topic.hpp>
 
 #include <atomic>
 #include <functional>
 #include <thread>
-
-#include <ciid_msgsPubSubTypes.h>
 
 #include "alloc_counter.hpp"
 #include "ciid/daemon/dds_io.hpp"
@@ -32,55 +24,20 @@ namespace msg = ciid::transport::msg;
 using namespace ciid::test;
 
 namespace {
-namespace fdds = eprosima::fastdds::dds;
-bool rc_ok(const eprosima::fastrtps::types::ReturnCode_t& rc) {
-  return rc() == static_cast<std::uint32_t>(eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+// The trace readers of the lockstep tools (SubscriberOptions::lossless): `ciid record` pops a
+// queue, the scenario runner's TraceFeed (cli/cmd_scenario.cpp) takes each sample in on_sample.
+tr::SubscriberOptions<msg::Trace> lossless_queue() {
+  tr::SubscriberOptions<msg::Trace> o;
+  o.lossless = true;
+  o.queue = true;
+  return o;
 }
-// The reader `ciid record` uses for a lockstep trace (cli/cmd_record.cpp): RELIABLE, KEEP_ALL,
-// its listener taking each sample as it arrives. A callback that is slow (`on_sample` sleeps)
-// holds up the thread that delivers, so nothing more arrives until it returns and the writer is
-// held back by the samples it cannot get acknowledged.
-class ReliableTraceReader : fdds::DataReaderListener {
- public:
-  ReliableTraceReader(tr::Participant& p, std::function<void(const msg::Trace&)> on_sample)
-      : p_(p), on_sample_(std::move(on_sample)) {
-    fdds::Topic* topic = p.topic(tr::TopicOf<msg::Trace>::spec, std::make_unique<msg::TracePubSubType>());
-    sub_ = p.native()->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
-    fdds::DataReaderQos q = fdds::DATAREADER_QOS_DEFAULT;
-    q.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-    q.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
-    q.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
-    q.resource_limits().max_samples = 1024;
-    q.resource_limits().max_instances = 1;
-    q.resource_limits().max_samples_per_instance = 1024;
-    reader_ = sub_->create_datareader(topic, q, this, fdds::StatusMask::data_available());
-  }
-  ~ReliableTraceReader() override {
-    sub_->delete_datareader(reader_);
-    p_.native()->delete_subscriber(sub_);
-  }
-  bool ok() const { return reader_ != nullptr; }
-  std::int32_t matched() const {
-    fdds::SubscriptionMatchedStatus s;
-    return rc_ok(reader_->get_subscription_matched_status(s)) ? s.current_count : -1;
-  }
-  std::int32_t incompatible() const {
-    fdds::RequestedIncompatibleQosStatus s;
-    return rc_ok(reader_->get_requested_incompatible_qos_status(s)) ? s.total_count : -1;
-  }
-
- private:
-  void on_data_available(fdds::DataReader* r) override {
-    fdds::SampleInfo info;
-    while (rc_ok(r->take_next_sample(&sample_, &info)))
-      if (info.valid_data) on_sample_(sample_);
-  }
-  tr::Participant& p_;
-  std::function<void(const msg::Trace&)> on_sample_;
-  fdds::Subscriber* sub_ = nullptr;
-  fdds::DataReader* reader_ = nullptr;
-  msg::Trace sample_{};
-};
+tr::SubscriberOptions<msg::Trace> lossless_feed(std::function<void(const msg::Trace&)> on_sample) {
+  tr::SubscriberOptions<msg::Trace> o;
+  o.lossless = true;
+  o.on_sample = std::move(on_sample);
+  return o;
+}
 
 // Fast DDS library setting (read when endpoints match), restored afterwards.
 struct IntraprocessOff {
@@ -115,28 +72,52 @@ struct TraceRig {
 };
 }  // namespace
 
-// Lockstep: the trace writer is reliable. A recorder that takes its samples slowly (2 ms every
-// 4 samples, so it is seconds behind a writer that would finish in milliseconds) gets every one,
-// in order: the writer held the loop back (bounded waits) instead of dropping. A recorder that
-// stops reading entirely costs trace samples (counted), and every wait of the loop stays bounded
-// by trace_block_ns.
-TEST(DdsIo, LockstepTraceIsReliableAndASlowRecorderLosesNothing) {
+// Lockstep: the trace writer is reliable, and both lockstep tools' readers (lossless) are slow at
+// once, each in a participant of its own as in the scenario runner: a TraceFeed-like callback
+// (2 ms every 4 samples) and a recorder-like consumer popping the queue at the same pace, so both
+// are seconds behind a writer that would finish in milliseconds. Each gets every sample, in order,
+// with zero lost / dropped / invalid in its counters: the writer held the loop back (bounded
+// waits) instead of dropping. A reader that then hangs in its callback costs trace samples
+// (counted), and every wait of the loop stays bounded by trace_block_ns.
+TEST(DdsIo, LockstepTraceIsReliableAndSlowLosslessReadersLoseNothing) {
   // Within one process Fast DDS hands a sample to a local reader inside write(); turned off, the
-  // recorder gets it over shared memory, as `ciid record` in its own process does.
+  // readers get it over shared memory, as `ciid record` and `ciid scenario` in their own processes.
   IntraprocessOff cross_process;
   const std::string ns = "ciid_reliable_trace_test_" + std::to_string(getpid());
   tr::Participant rec = fake_participant(ns);
+  tr::Participant feed_part = fake_participant(ns);
   constexpr int kTicks = 4000;  // more than history (1024) + ring (256) + the reader's 1024
   std::atomic<int> got{0};
   std::atomic<bool> in_order{true};
   std::atomic<bool> stuck{false};
-  ReliableTraceReader slow(rec, [&](const msg::Trace& m) {
-    if (m.tick() != static_cast<std::uint64_t>(got.load())) in_order = false;
-    if (++got % 4 == 0) std::this_thread::sleep_for(2ms);
-    // Second phase: the recorder hangs in its callback (until the end of the test).
-    while (stuck.load()) std::this_thread::sleep_for(1ms);
+  tr::Subscriber<msg::Trace> feed(feed_part, lossless_feed([&](const msg::Trace& m) {
+                                    if (m.tick() != static_cast<std::uint64_t>(got.load())) in_order = false;
+                                    if (++got % 4 == 0) std::this_thread::sleep_for(2ms);
+                                    // Second phase: the feed hangs in its callback (until the end).
+                                    while (stuck.load()) std::this_thread::sleep_for(1ms);
+                                  }));
+  tr::Subscriber<msg::Trace> recorder(rec, lossless_queue());
+  std::atomic<int> popped{0};
+  std::atomic<bool> popped_in_order{true}, stop_popping{false};
+  std::thread consumer([&] {
+    msg::Trace m;
+    while (!stop_popping.load()) {
+      if (!recorder.pop(m)) {
+        std::this_thread::sleep_for(1ms);
+        continue;
+      }
+      if (m.tick() != static_cast<std::uint64_t>(popped.load())) popped_in_order = false;
+      if (++popped % 4 == 0) std::this_thread::sleep_for(2ms);
+    }
   });
-  ASSERT_TRUE(slow.ok());
+  struct Join {  // also when an ASSERT returns early
+    std::atomic<bool>& stop;
+    std::thread& t;
+    ~Join() {
+      stop = true;
+      t.join();
+    }
+  } join_consumer{stop_popping, consumer};
   tr::PublisherOptions sp;
   sp.topic = kLockState;
   tr::Publisher<msg::RobotState> state_pub(rec, sp);
@@ -146,9 +127,11 @@ TEST(DdsIo, LockstepTraceIsReliableAndASlowRecorderLosesNothing) {
   DdsIoOptions o = options(ns, true);
   o.trace_block_ns = 1'000'000'000;  // the daemon's default (lockstep.timeout_ms)
   DdsIo io(o);
-  ASSERT_TRUE(io.wait_for_peers(1, std::chrono::milliseconds(10'000)));
-  ASSERT_TRUE(eventually([&] { return slow.matched() == 1; }, 10s)) << "a reliable reader matches";
-  EXPECT_EQ(slow.incompatible(), 0);
+  ASSERT_TRUE(io.wait_for_peers(2, std::chrono::milliseconds(10'000)));
+  ASSERT_TRUE(eventually([&] { return feed.matched() == 1 && recorder.matched() == 1; }, 10s))
+      << "lossless readers match the reliable writer";
+  EXPECT_EQ(feed.counters().incompatible, 0u);
+  EXPECT_EQ(recorder.counters().incompatible, 0u);
   EXPECT_TRUE(io.trace_counters().reliable);
 
   TraceRig rig(true);
@@ -165,21 +148,30 @@ TEST(DdsIo, LockstepTraceIsReliableAndASlowRecorderLosesNothing) {
     allocations = loop_thread.count();
   }
   EXPECT_EQ(allocations, 0u) << "the lockstep trace allocated in the loop";
-  EXPECT_TRUE(eventually([&] { return got.load() >= kTicks; }, 60s));
-  EXPECT_EQ(got.load(), kTicks) << "the slow recorder lost samples";
+  EXPECT_TRUE(eventually([&] { return got.load() >= kTicks && popped.load() >= kTicks; }, 60s));
+  EXPECT_EQ(got.load(), kTicks) << "the slow feed lost samples";
+  EXPECT_EQ(popped.load(), kTicks) << "the slow recorder lost samples";
   EXPECT_TRUE(in_order.load());
+  EXPECT_TRUE(popped_in_order.load());
+  for (const tr::Subscriber<msg::Trace>* r : {&feed, &recorder}) {
+    const tr::SubscriberCounters rc = r->counters();
+    EXPECT_EQ(rc.received, static_cast<std::uint64_t>(kTicks));
+    EXPECT_EQ(rc.lost, 0u);
+    EXPECT_EQ(rc.rejected, 0u);
+    EXPECT_EQ(rc.queue_dropped, 0u);
+  }
   // The writer thread counts a write once it returned, which can be after the reader has it.
   EXPECT_TRUE(eventually([&] { return io.trace_counters().published == kTicks; }, 10s));
   TraceCounters c = io.trace_counters();
   EXPECT_EQ(c.dropped, 0u);
   EXPECT_EQ(c.published, static_cast<std::uint64_t>(kTicks));
-  EXPECT_GT(c.loop_waits, 0u) << "the recorder was never behind: the test did not test back-pressure";
+  EXPECT_GT(c.loop_waits, 0u) << "the readers were never behind: the test did not test back-pressure";
   ::testing::Test::RecordProperty("loop_waits", std::to_string(c.loop_waits));
   ::testing::Test::RecordProperty("longest_trace_call_us", std::to_string(longest / 1000));
 
-  // The recorder hangs in its callback (stuck, still matched): samples are dropped and counted,
-  // and no call waits much longer than trace_block_ns (the first full ring waits once, then the
-  // writer is known stalled and the loop drops at once).
+  // The feed hangs in its callback (stuck, still matched): samples are dropped and counted, and
+  // no call waits much longer than trace_block_ns (the first full ring waits once, then the
+  // writer is known stalled and the loop drops at once). The recorder sees the drops as lost.
   stuck = true;
   longest = 0;
   const auto t_all = tr::monotonic_ns();
@@ -199,14 +191,13 @@ TEST(DdsIo, LockstepTraceIsReliableAndASlowRecorderLosesNothing) {
   stuck = false;
 }
 
-// Real time: the trace stays a best-effort stream. A reliable reader (what `ciid record` offers
+// Real time: the trace stays a best-effort stream. A lossless reader (what `ciid record` offers
 // first) is refused as incompatible, which is how the recorder knows to fall back; a reader whose
 // callback sleeps 5 ms per sample loses samples while the loop's trace calls never wait.
 TEST(DdsIo, RealTimeTraceStaysBestEffortAndASlowReaderNeverHoldsTheLoop) {
   const std::string ns = "ciid_rt_trace_test_" + std::to_string(getpid());
   tr::Participant rec = fake_participant(ns);
-  ReliableTraceReader reliable(rec, [](const msg::Trace&) {});
-  ASSERT_TRUE(reliable.ok());
+  tr::Subscriber<msg::Trace> lossless(rec, lossless_queue());
   std::atomic<int> got{0};
   tr::SubscriberOptions<msg::Trace> so;
   so.on_sample = [&](const msg::Trace&) {
@@ -219,9 +210,9 @@ TEST(DdsIo, RealTimeTraceStaysBestEffortAndASlowReaderNeverHoldsTheLoop) {
   DdsIo io(options(ns, false));
   ASSERT_TRUE(io.wait_for_peers(1, std::chrono::milliseconds(10'000)));
   ASSERT_TRUE(slow.wait_for_matched(1, 10s));
-  ASSERT_TRUE(eventually([&] { return reliable.incompatible() > 0; }, 10s))
-      << "a reliable reader must see the real-time trace writer as incompatible";
-  EXPECT_EQ(reliable.matched(), 0);
+  ASSERT_TRUE(eventually([&] { return lossless.counters().incompatible > 0; }, 10s))
+      << "a lossless reader must see the real-time trace writer as incompatible";
+  EXPECT_EQ(lossless.matched(), 0u);
   EXPECT_FALSE(io.trace_counters().reliable);
 
   constexpr int kTicks = 2000;  // 10 s of the slow reader's time
@@ -239,5 +230,6 @@ TEST(DdsIo, RealTimeTraceStaysBestEffortAndASlowReaderNeverHoldsTheLoop) {
   EXPECT_EQ(c.loop_waits, 0u);
   EXPECT_LT(took, 2'000'000'000) << "2000 trace calls took " << took / 1'000'000 << " ms: the loop waited";
   EXPECT_LT(got.load(), kTicks / 2) << "the slow reader got nearly everything: it held the writer back";
+  EXPECT_EQ(lossless.counters().received, 0u) << "an incompatible reader got samples";
   ::testing::Test::RecordProperty("slow_reader_got", std::to_string(got.load()));
 }

@@ -25,15 +25,11 @@
 
 #include "ciid/common/config_error.hpp"
 #include "ciid/transport/handoff.hpp"
+#include "ciid/transport/return_code.hpp"
 
 namespace ciid::transport {
 
 namespace dds = eprosima::fastdds::dds;
-using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
-namespace {
-// C++20 sees ReturnCode_t's comparison operators as ambiguous; compare the raw value.
-bool ok(const ReturnCode_t& rc) { return rc() == static_cast<std::uint32_t>(ReturnCode_t::RETCODE_OK); }
-}  // namespace
 
 namespace {
 
@@ -114,6 +110,20 @@ dds::DataWriterQos writer_qos(QosClass c, bool data_sharing) {
 
 dds::DataReaderQos reader_qos(QosClass c, bool data_sharing) {
   return class_qos(dds::DATAREADER_QOS_DEFAULT, c, 1, data_sharing);
+}
+
+// SubscriberOptions::lossless. No deadline or lease requested (the defaults, infinite): a lockstep
+// writer runs at the pace of its slowest peer, and any writer's offer is compatible with them.
+dds::DataReaderQos lossless_reader_qos(bool data_sharing) {
+  dds::DataReaderQos q = dds::DATAREADER_QOS_DEFAULT;
+  q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+  q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+  q.history().kind = dds::KEEP_ALL_HISTORY_QOS;
+  q.resource_limits().max_samples = kLosslessHistory;
+  q.resource_limits().max_instances = 1;
+  q.resource_limits().max_samples_per_instance = kLosslessHistory;
+  if (!data_sharing) q.data_sharing().off();
+  return q;
 }
 
 std::uint64_t load(const std::atomic<std::uint64_t>& a) noexcept { return a.load(std::memory_order_relaxed); }
@@ -271,7 +281,7 @@ bool Publisher<T>::wait_for_acknowledgments(std::chrono::milliseconds timeout) c
   const auto ms = timeout.count();
   const eprosima::fastrtps::Duration_t d{static_cast<std::int32_t>(ms / 1000),
                                          static_cast<std::uint32_t>((ms % 1000) * 1'000'000)};
-  return ok(impl_->writer->wait_for_acknowledgments(d));
+  return rc_ok(impl_->writer->wait_for_acknowledgments(d));
 }
 
 template <class T>
@@ -297,16 +307,17 @@ struct Subscriber<T>::Impl : dds::DataReaderListener {
   dds::InstanceHandle_t last_writer{};
 
   std::atomic<std::uint64_t> received{0}, accepted{0}, lost{0}, restarts{0}, dds_lost{0}, queue_dropped{0},
-      deadline_missed{0}, liveliness_lost{0}, last_accept_ns{0};
+      deadline_missed{0}, liveliness_lost{0}, incompatible{0}, last_accept_ns{0};
   std::atomic<std::uint64_t> rejected_by[kRejectKinds] = {};
   std::atomic<std::uint8_t> last_reject{0};
   std::atomic<std::uint32_t> matched{0}, alive{0};
   std::atomic<bool> any{false};
+  std::atomic<bool> closing{false};  // the destructor runs: a lossless listener stops waiting
 
   void on_data_available(dds::DataReader* r) override {
     std::lock_guard lock(listener_mutex);
     dds::SampleInfo info;
-    while (ok(r->take_next_sample(&scratch, &info))) {
+    while (rc_ok(r->take_next_sample(&scratch, &info))) {
       if (!info.valid_data) continue;
       bump(received);
       track_sequence(info.publication_handle, scratch.header().seq());
@@ -317,7 +328,13 @@ struct Subscriber<T>::Impl : dds::DataReaderListener {
         continue;
       }
       latest.write(scratch);
-      if (queue && !queue->push(scratch)) bump(queue_dropped);
+      if (queue && !queue->push(scratch)) {
+        // Lossless: wait for the consumer (this is the back-pressure), until the destructor.
+        bool in = false;
+        while (options.lossless && !closing.load(std::memory_order_acquire) && !(in = queue->push(scratch)))
+          std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        if (!in) bump(queue_dropped);
+      }
       last_accept_ns.store(monotonic_ns(), std::memory_order_relaxed);
       any.store(true, std::memory_order_release);
       bump(accepted);  // last: wait_for_accepted() then sees the sample in the buffers
@@ -349,6 +366,10 @@ struct Subscriber<T>::Impl : dds::DataReaderListener {
   void on_sample_lost(dds::DataReader*, const dds::SampleLostStatus& s) override {
     dds_lost.store(static_cast<std::uint64_t>(s.total_count), std::memory_order_relaxed);
   }
+  void on_requested_incompatible_qos(dds::DataReader*,
+                                     const dds::RequestedIncompatibleQosStatus& s) override {
+    incompatible.store(static_cast<std::uint64_t>(s.total_count), std::memory_order_relaxed);
+  }
 };
 
 template <class T>
@@ -364,7 +385,8 @@ Subscriber<T>::Subscriber(Participant& participant, SubscriberOptions<T> options
   d.subscriber = native->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   if (d.subscriber == nullptr)
     throw ConfigError("<topics>", topic->get_name(), "could not create subscriber");
-  const auto qos = reader_qos(spec.qos, participant.options().data_sharing);
+  const bool ds = participant.options().data_sharing;
+  const auto qos = d.options.lossless ? lossless_reader_qos(ds) : reader_qos(spec.qos, ds);
   d.reader = d.subscriber->create_datareader(topic, qos, &d, dds::StatusMask::all());
   if (d.reader == nullptr) {
     native->delete_subscriber(d.subscriber);
@@ -375,6 +397,7 @@ Subscriber<T>::Subscriber(Participant& participant, SubscriberOptions<T> options
 template <class T>
 Subscriber<T>::~Subscriber() {
   auto& d = *impl_;
+  d.closing.store(true, std::memory_order_release);  // a lossless listener waiting for room gives up
   d.reader->set_listener(nullptr);
   {
     std::lock_guard lock(d.listener_mutex);  // a running callback finishes first
@@ -424,6 +447,7 @@ SubscriberCounters Subscriber<T>::counters() const noexcept {
   c.queue_dropped = load(d.queue_dropped);
   c.deadline_missed = load(d.deadline_missed);
   c.liveliness_lost = load(d.liveliness_lost);
+  c.incompatible = load(d.incompatible);
   c.alive_writers = d.alive.load(std::memory_order_relaxed);
   c.matched = d.matched.load(std::memory_order_relaxed);
   c.last_reject = static_cast<Reject>(d.last_reject.load(std::memory_order_relaxed));

@@ -12,16 +12,13 @@
 #include <string>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/transport/return_code.hpp"
 #include "ciid/transport/types.hpp"
 
 namespace ciid::transport {
 
 namespace dds = eprosima::fastdds::dds;
 using ReturnCode_t = eprosima::fastrtps::types::ReturnCode_t;
-namespace {
-// C++20 sees ReturnCode_t's comparison operators as ambiguous; compare the raw value.
-bool ok(const ReturnCode_t& rc) { return rc() == static_cast<std::uint32_t>(ReturnCode_t::RETCODE_OK); }
-}  // namespace
 
 // configs/dds/ciid_default.xml, embedded by CMake (default_profile.cpp in the build tree).
 extern const char* const kDefaultProfileXml;
@@ -52,7 +49,7 @@ void load_profile_source(const std::string& file) {
     if (!std::filesystem::exists(file)) throw ConfigError(file, "", "DDS profile file not found");
     rc = factory->load_XML_profiles_file(file);
   }
-  if (!ok(rc))
+  if (!rc_ok(rc))
     throw ConfigError(file.empty() ? kBuiltinName : file, "", "not a valid Fast DDS XML profile file");
   loaded[key] = true;
 }
@@ -73,7 +70,7 @@ Participant::Participant(const ParticipantOptions& options) : impl_(std::make_un
   auto* factory = dds::DomainParticipantFactory::get_instance();
   dds::DomainParticipantQos qos;
   const std::string profile = options.profile_file.empty() ? kBuiltinProfile : options.profile_name;
-  if (!ok(factory->get_participant_qos_from_profile(profile, qos)))
+  if (!rc_ok(factory->get_participant_qos_from_profile(profile, qos)))
     throw ConfigError(source, "participant profile_name=\"" + options.profile_name + "\"",
                       "no participant profile of that name in the file");
   qos.name(options.name);
@@ -104,7 +101,7 @@ dds::Topic* Participant::topic(const TopicSpec& spec, std::unique_ptr<dds::Topic
   }
   if (impl_->participant->find_type(type_name).empty()) {
     dds::TypeSupport support(type.release());
-    if (!ok(support.register_type(impl_->participant)))
+    if (!rc_ok(support.register_type(impl_->participant)))
       throw ConfigError("<topics>", name, "could not register type " + type_name);
   }
   dds::Topic* topic = impl_->participant->create_topic(name, type_name, dds::TOPIC_QOS_DEFAULT);

@@ -17,6 +17,7 @@
 
 #include "ciid/common/config_error.hpp"
 #include "ciid/transport/futex.hpp"
+#include "ciid/transport/return_code.hpp"
 
 namespace ciid::daemon {
 
@@ -191,8 +192,7 @@ bool ReliableTraceWriter::flush(std::chrono::milliseconds timeout) const {
   const auto left =
       std::chrono::duration_cast<std::chrono::milliseconds>(end - std::chrono::steady_clock::now());
   const auto ms = std::max<std::int64_t>(left.count(), 0);
-  return writer_->wait_for_acknowledgments(duration(ms * 1'000'000))() ==
-         static_cast<std::uint32_t>(eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+  return transport::rc_ok(writer_->wait_for_acknowledgments(duration(ms * 1'000'000)));
 }
 
 }  // namespace ciid::daemon

@@ -45,6 +45,7 @@ struct SubscriberCounters {
   std::uint64_t queue_dropped = 0;               // queue enabled and full
   std::uint64_t deadline_missed = 0;             // requested deadline missed (stream topics)
   std::uint64_t liveliness_lost = 0;             // times a matched writer stopped asserting liveliness
+  std::uint64_t incompatible = 0;                // writers found whose QoS this reader cannot match
   std::uint32_t alive_writers = 0;               // writers currently alive
   std::uint32_t matched = 0;                     // writers currently matched
   Reject last_reject = Reject::none;
@@ -67,10 +68,19 @@ struct SubscriberOptions {
   bool queue = false;
   // Called on the listener thread with each accepted sample (tools; not for the loop).
   std::function<void(const T&)> on_sample{};
+  // Every sample of a reliable writer, in order, none lost to a slow consumer (recorders of the
+  // lockstep trace): a RELIABLE, KEEP_ALL reader (kLosslessHistory), and with `queue` the
+  // listener waits for room in the FIFO instead of dropping. A consumer that falls behind (a full
+  // queue, a slow on_sample) holds up the listener, the reader stops acknowledging, and the
+  // writer is held back in turn. Such a reader matches only RELIABLE writers: a best-effort one
+  // (the real-time trace) shows up in counters().incompatible and delivers nothing. counters()
+  // .lost then counts only what the writer itself dropped (header.seq gaps).
+  bool lossless = false;
 };
 
 inline constexpr std::size_t kPublishRingCapacity = 256;  // 256 ms of 1 kHz samples
 inline constexpr std::size_t kQueueCapacity = 4096;       // 4 s of 1 kHz samples
+inline constexpr int kLosslessHistory = 1024;             // reader history of a lossless Subscriber
 
 template <class T>
 class Publisher {
@@ -133,6 +143,7 @@ class Subscriber {
   std::uint64_t last_accept_ns() const noexcept;
 
   // RT-safe (one consumer thread). FIFO of accepted samples when options.queue; false if empty.
+  // With options.lossless a popped slot lets a waiting listener go on.
   bool pop(T& out) noexcept;
 
   // RT-safe.
