@@ -3,7 +3,6 @@
 // time, so a slow reader never holds the loop. In a process of its own (not with dds_io_test):
 // run after that file's tests in one process, the slow-recorder case twice saw the recorder's
 // deliveries stall for seconds (Fast DDS state left by the earlier participants, not understood).
-#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -39,18 +38,6 @@ tr::SubscriberOptions<msg::Trace> lossless_feed(std::function<void(const msg::Tr
   return o;
 }
 
-// Fast DDS library setting (read when endpoints match), restored afterwards.
-struct IntraprocessOff {
-  eprosima::fastrtps::LibrarySettingsAttributes saved =
-      eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings();
-  IntraprocessOff() {
-    eprosima::fastrtps::LibrarySettingsAttributes off = saved;
-    off.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
-    eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(off);
-  }
-  ~IntraprocessOff() { eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(saved); }
-};
-
 struct TraceRig {
   RobotState s;
   std::vector<JointCommand> cmd = std::vector<JointCommand>(kN, JointCommand{0, 0, 0, 0, 1.0});
@@ -80,9 +67,9 @@ struct TraceRig {
 // waits) instead of dropping. A reader that then hangs in its callback costs trace samples
 // (counted), and every wait of the loop stays bounded by trace_block_ns.
 TEST(DdsIo, LockstepTraceIsReliableAndSlowLosslessReadersLoseNothing) {
-  // Within one process Fast DDS hands a sample to a local reader inside write(); turned off, the
-  // readers get it over shared memory, as `ciid record` and `ciid scenario` in their own processes.
-  IntraprocessOff cross_process;
+  // Intraprocess delivery is off in this binary (dds_io_fixture.hpp): the readers get the samples
+  // over shared memory, as `ciid record` and `ciid scenario` in their own processes do (with it on,
+  // Fast DDS would hand each sample to them inside write()).
   const std::string ns = "ciid_reliable_trace_test_" + std::to_string(getpid());
   tr::Participant rec = fake_participant(ns);
   tr::Participant feed_part = fake_participant(ns);

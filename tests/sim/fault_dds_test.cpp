@@ -2,7 +2,7 @@
 // by a plain peer subscriber (the sim stops publishing / publishes NaN, rejected at the transport
 // boundary and counted) and end to end by ciidd's DaemonCore + DdsIo ticking here against
 // ciid-sim's real-time loop in a thread: the daemon damps on `stale_state` in the tick the state's
-// age passes the deadline (50 ms here), and never sees a NaN. Own domain and namespace per process.
+// age passes the deadline (150 ms here), and never sees a NaN. Own domain and namespace per process.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -35,7 +35,18 @@ using namespace std::chrono_literals;
 using ciid::daemon::Mode;
 
 constexpr std::size_t kJoints = 7;
-constexpr std::int64_t kDeadlineNs = 50'000'000;  // safety.state_deadline_ms: 50
+
+// The simulator's frontend, the daemon's DdsIo and a peer are three participants in this process:
+// Fast DDS's intraprocess delivery off before any exists, so they talk over shared memory as the
+// processes do. With it on, two participants' liveliness announcements deadlocked their event
+// threads under load and the simulator's teardown (delete_datawriter) waited on them for good:
+// the 180 s hang (transport::set_intraprocess_delivery).
+const bool kIntraprocessOff = (tr::set_intraprocess_delivery(false), true);
+// safety.state_deadline_ms: 150. The simulator runs in a thread of this test at normal priority:
+// with 50 ms, a loaded machine (load ~12 on 2 cores) starved it past the deadline before the
+// injection in ~1.5% of runs (the daemon damped on a stale state before any NaN was published).
+// Still below the 0.5 s of each injected fault and the 200 silent ticks.
+constexpr std::int64_t kDeadlineNs = 150'000'000;
 
 std::uint32_t test_domain() { return 40u + static_cast<std::uint32_t>(getpid() % 80); }
 std::string test_ns() { return "simfault" + std::to_string(getpid()); }

@@ -35,6 +35,10 @@ namespace tr = ciid::transport;
 using namespace std::chrono_literals;
 
 constexpr int kJoints = 7;
+// The simulator's frontend and the peer are two participants in this process: intraprocess delivery
+// off before either exists (transport::set_intraprocess_delivery: with it on, Fast DDS 2.9 can
+// deadlock two participants' event threads, and the next endpoint deletion then hangs).
+const bool kIntraprocessOff = (tr::set_intraprocess_delivery(false), true);
 // The scene's ready pose (configs/scenes/panda_rest.yaml).
 const double kQ0[kJoints] = {0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785};
 

@@ -1,5 +1,6 @@
 #include "ciid/transport/participant.hpp"
 
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
@@ -117,6 +118,15 @@ std::uint32_t default_domain() {
   const unsigned long v = std::strtoul(env, &end, 10);
   if (*end != 0 || v > 232) return 0;
   return static_cast<std::uint32_t>(v);
+}
+
+bool set_intraprocess_delivery(bool on) {
+  using eprosima::fastrtps::xmlparser::XMLProfileManager;
+  eprosima::fastrtps::LibrarySettingsAttributes l = XMLProfileManager::library_settings();
+  const bool was = l.intraprocess_delivery != eprosima::fastrtps::INTRAPROCESS_OFF;
+  l.intraprocess_delivery = on ? eprosima::fastrtps::INTRAPROCESS_FULL : eprosima::fastrtps::INTRAPROCESS_OFF;
+  XMLProfileManager::library_settings(l);
+  return was;
 }
 
 }  // namespace ciid::transport

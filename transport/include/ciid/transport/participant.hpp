@@ -56,4 +56,15 @@ class Participant {
 // Default domain for tools: $CIID_DDS_DOMAIN when set and valid, else 0.
 std::uint32_t default_domain();
 
+// Process-wide, before the participants it concerns exist (Fast DDS reads it when endpoints
+// match): whether Fast DDS delivers between endpoints of this process directly (inside write()
+// and on the participants' event threads) rather than over shared memory as between processes.
+// Returns the previous setting. Turn it off in a process that holds several participants (tests
+// running the daemon's I/O, the simulator's frontend and a peer in one process): there Fast DDS
+// 2.9's automatic liveliness announcements deadlock, each participant's event thread holding its
+// own liveliness lock while delivering to the other's, and the next endpoint deletion then waits
+// on that thread for good (tests/sim/fault_dds_test.cpp hung so under load). ciidd, ciid-sim and
+// the CLI hold one participant each and leave it on.
+bool set_intraprocess_delivery(bool on);
+
 }  // namespace ciid::transport
