@@ -39,10 +39,17 @@ class PeerProcess {
     out_ = fds[0];
     if (rc != 0) throw std::runtime_error("posix_spawn " + args[0] + " failed");
   }
+  // SIGTERM first, SIGKILL only if the child has not exited 10 s later. A peer killed with SIGKILL
+  // leaves its Fast DDS shared-memory ports behind, and deleting this process's participant within
+  // about a second of that death crashed in SharedMemTransport::delete_input_channel (Fast DDS 2.9:
+  // 4 of 60 runs here, 0 of 60 with a clean exit or with 3 s between the kill and the teardown).
   ~PeerProcess() {
     if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
+      kill(pid_, SIGTERM);
+      if (!wait_for_exit(std::chrono::seconds(10))) {
+        kill(pid_, SIGKILL);
+        waitpid(pid_, nullptr, 0);
+      }
     }
     if (out_ >= 0) close(out_);
   }
