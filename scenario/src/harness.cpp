@@ -69,7 +69,7 @@ struct Harness::Cols {
   int frame = -1, limit = -1, com_z = -1, com_vz = -1;
 };
 
-Harness::Harness(const Scenario& sc) : sc_(sc) {
+Harness::Harness(const Scenario& sc, Link* link) : sc_(sc), link_(link) {
   ctrl_.reset(new control::Controller(control::Controller::from_yaml(sc.controller_file.string())));
   scene_ = sim::load_scene(sc.scene_file);
   sim_ = sim::make_simulator(scene_);
@@ -83,6 +83,8 @@ Harness::Harness(const Scenario& sc) : sc_(sc) {
   script_ = std::make_unique<TargetScript>(sc, *ctrl_);
   state_ = ctrl_->make_state();
   cmd_ = ctrl_->make_command();
+  applied_ = Eigen::VectorXd::Zero(na_);
+  if (link_ != nullptr) link_->attach(*sim_, *ctrl_);
   setup_trace();
 }
 
@@ -278,8 +280,12 @@ void TargetScript::update(long tick, double t, const control::State& state) {
 
 void Harness::tick() {
   const double t = sim_->time();
-  state_.q = sim_->q();
-  state_.v = sim_->v();
+  if (link_ != nullptr) {
+    link_->measure(*sim_, state_);
+  } else {
+    state_.q = sim_->q();
+    state_.v = sim_->v();
+  }
   script_->update(tick_, t, state_);
   ctrl_->step(state_, script_->targets(), cmd_);
   const double dt = ctrl_->settings().dt;
@@ -288,10 +294,13 @@ void Harness::tick() {
   for (int i = 0; i < cmd_.num_contacts; ++i) ctrl_fn_ += cmd_.lambda_c[3 * i + 2] / dt;
   script_->observe(tick_, cmd_.ok(), ctrl_fn_);
   ++tick_;
-  if (cmd_.ok())
-    sim_->set_torque(cmd_.tau);
+  if (!cmd_.ok())
+    applied_.setZero();
+  else if (link_ != nullptr)
+    link_->actuate(*sim_, cmd_.tau, applied_);
   else
-    sim_->set_torque(Eigen::VectorXd::Zero(na_));
+    applied_ = cmd_.tau;
+  sim_->set_torque(applied_);
   sim_->step();
   record(t);
 }

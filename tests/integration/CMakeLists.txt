@@ -23,7 +23,7 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
                        RESOURCE_LOCK dds_pid_domain)
 
   # The CAN data path (MIT encoding, reply lag) in one process on the host: no vcan needed.
-  ciid_add_test(NAME test_integration_can_path SOURCES can_path_test.cpp LIBS ciid::daemon ciid::sim TIMEOUT 600)
+  ciid_add_test(NAME test_integration_can_path SOURCES can_path_test.cpp LIBS ciid::daemon ciid::sim ciid::scenario TIMEOUT 600)
 
   # Needs vcan0..vcan3: one CTest entry through the CAN runner (QEMU guest on this host); by hand
   #   scripts/run-can-tests.sh build/tests/integration/test_integration_lockstep_can

@@ -6,7 +6,12 @@
 // the base state) from the effect of the vcan timing, which lockstep_can_test checks in the guest.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 #include "ciid/daemon/can_io.hpp"
 #include "ciid/daemon/config.hpp"
@@ -15,6 +20,7 @@
 #include "ciid/dynamics/algorithms.hpp"
 #include "ciid/hw/joint_map.hpp"
 #include "ciid/hw/mit_protocol.hpp"
+#include "ciid/scenario/scenario.hpp"
 #include "ciid/sim/scene.hpp"
 #include "test_paths.hpp"
 
@@ -250,4 +256,170 @@ TEST(CanPath, JointStateOneTickOlderThanTheBaseMakesTheGo2Sink) {
   EXPECT_NEAR(quantized.min_z, exact.min_z, 1e-3) << "quantization alone changes nothing";
   EXPECT_LT(lag.min_z, 0.2) << "the lagged joint state makes it sink";
   EXPECT_GT(lag.max_tau_ratio, 0.9) << "with saturated torques";
+}
+
+// ---- the paper's scenarios on the CAN path, in process ------------------------------------------
+// The scenario harness (ciid::scenario) with a Link that does to the state and the torques what the
+// CAN path does (the daemon's vcan motor table: hw::mit pack/unpack, gear ratios, directions; the
+// replies of the previous tick's frames, the base aligned with them as CanDdsIo does). Same
+// controller, script and metrics as `ciid scenario NAME` and `--can`; no vcan timing.
+namespace {
+
+struct ScenarioLink final : scenario::Link {
+  Variant var;
+  std::vector<hw::MotorConfig> cfg_motors;
+  std::vector<std::string> cfg_joints;
+  std::vector<hw::MotorConfig> motor;  // per actuated joint, controller order
+  int oq = 0, ov = 0;
+  control::State reply;  // the replies to the last tick's frames
+  bool have = false;
+
+  int qmask = 7;  // what quantize does (measurement by hand): 1 position, 2 velocity, 4 torque
+  ScenarioLink(const DaemonConfig& cfg, Variant v) : var(v) {
+    if (const char* e = std::getenv("CIID_CAN_PATH_QMASK")) qmask = std::atoi(e);
+    const hw::HwConfig hc = hw_config(cfg);
+    for (const auto& b : hc.buses)
+      for (const auto& hm : b.motors) {
+        cfg_motors.push_back(hm);
+        cfg_joints.push_back(hm.joint);
+      }
+  }
+  void attach(const sim::Simulator& sim, const control::Controller& c) override {
+    const dynamics::Model& m = c.model();
+    oq = m.joint_q_offset();
+    ov = m.joint_v_offset();
+    motor.clear();
+    for (int j = 0; j < c.na(); ++j) {
+      const std::string& name = m.joint_names[static_cast<std::size_t>(j)];
+      const auto it = std::find(cfg_joints.begin(), cfg_joints.end(), name);
+      ASSERT_NE(it, cfg_joints.end()) << name;
+      motor.push_back(cfg_motors[static_cast<std::size_t>(it - cfg_joints.begin())]);
+    }
+    reply = c.make_state();
+    (void)sim;
+  }
+  void sample(const sim::Simulator& sim, control::State& s) const {
+    s.q = sim.q();
+    s.v = sim.v();
+    if (!var.quantize) return;
+    for (std::size_t j = 0; j < motor.size(); ++j) {
+      const hw::MotorConfig& m = motor[j];
+      hw::mit::Reply rep;
+      rep.motor_id = static_cast<std::uint8_t>(m.can_id);
+      rep.p = hw::motor_position(m.map, s.q[oq + static_cast<int>(j)]);
+      rep.v = hw::motor_velocity(m.map, s.v[ov + static_cast<int>(j)]);
+      hw::CanFrame f;
+      hw::mit::pack_reply(m.model.ranges, false, m.model.reply_bytes, 0, rep, f);
+      hw::mit::Reply back;
+      EXPECT_EQ(hw::mit::unpack_reply(m.model.ranges, false, m.model.reply_bytes, f, back),
+                hw::mit::DecodeStatus::ok);
+      if (qmask & 1) s.q[oq + static_cast<int>(j)] = hw::joint_position(m.map, back.p);
+      if (qmask & 2) s.v[ov + static_cast<int>(j)] = hw::joint_velocity(m.map, back.v);
+    }
+  }
+  void measure(const sim::Simulator& sim, control::State& st) override {
+    if (!var.joint_lag) {
+      sample(sim, st);
+      return;
+    }
+    if (!have) sample(sim, reply);
+    have = true;
+    st.q = reply.q;
+    st.v = reply.v;
+    sample(sim, reply);  // the drivers answer this tick's frames with the state before the step
+  }
+  void actuate(const sim::Simulator& sim, const Eigen::VectorXd& tau, Eigen::VectorXd& out) override {
+    for (std::size_t j = 0; j < motor.size(); ++j) {
+      const int i = static_cast<int>(j);
+      if (!var.quantize || !(qmask & 4)) {
+        out[i] = tau[i];
+        continue;
+      }
+      // ciidd's qpcc controller sends τ_ff with kp = kd = 0 (the scenario daemon configs).
+      const hw::MotorConfig& m = motor[j];
+      hw::mit::Command mc{hw::motor_position(m.map, sim.q()[oq + i]), 0.0, 0.0, 0.0,
+                          hw::motor_torque(m.map, tau[i])};
+      hw::CanFrame f;
+      hw::mit::pack_command(m.model.ranges, m.can_id, mc, f);
+      hw::mit::Command d;
+      EXPECT_EQ(hw::mit::unpack_command(m.model.ranges, f, d), hw::mit::DecodeStatus::ok);
+      out[i] = hw::joint_torque(m.map, std::clamp(d.t, m.model.ranges.torque.min, m.model.ranges.torque.max));
+    }
+  }
+};
+
+const char* variant_name(const Variant& v) {
+  if (v.quantize && v.joint_lag) return "quantize + lag";
+  if (v.quantize) return "quantize";
+  if (v.joint_lag) return "lag";
+  return "exact";
+}
+
+struct ScenarioRun {
+  nlohmann::json summary;
+  scenario::Trace trace;
+};
+
+// The scenario's daemon config over CAN: NAME_vcan.yaml next to its `daemon.file` (as --can).
+ScenarioRun run_scenario(const std::string& name, std::vector<std::string> sets, const Variant& var) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("ciid_can_path_" + name + "_" + std::to_string(::getpid()));
+  if (const char* e = std::getenv("CIID_CAN_PATH_SET")) sets.emplace_back(e);
+  const scenario::Scenario sc =
+      scenario::load_scenario(test::config_path("scenarios/" + name + ".yaml"), sets, dir);
+  std::filesystem::path dfile = sc.daemon_template;
+  dfile.replace_filename(dfile.stem().string() + "_vcan.yaml");
+  const DaemonConfig cfg = load_config(dfile);
+  if (const char* e = std::getenv("CIID_CAN_PATH_MS")) {  // measurement by hand: "delay,kq,kv,tol"
+    double d = 0, kq = 1, kv = 1, tol = 0;
+    std::sscanf(e, "%lf,%lf,%lf,%lf", &d, &kq, &kv, &tol);
+    YAML::Node c = YAML::LoadFile(sc.controller_file.string());
+    c["measured_state"]["delay_ticks"] = static_cast<int>(d);
+    c["measured_state"]["joint_position_gain"] = kq;
+    c["measured_state"]["joint_velocity_gain"] = kv;
+    c["measured_state"]["gap_tolerance"] = tol;
+    std::ofstream(sc.controller_file) << YAML::Dump(c);
+  }
+  ScenarioLink link(cfg, var);
+  scenario::Harness h(sc, &link);
+  h.run();
+  ScenarioRun r{
+      scenario::summarize(sc, h.trace(), std::string("in-process, CAN-like link: ") + variant_name(var)),
+      h.trace()};
+  if (const char* e = std::getenv("CIID_CAN_PATH_TRACE")) h.trace().write_csv(e);
+  std::filesystem::remove_all(dir);
+  return r;
+}
+
+void report_scenario(const std::string& name, const Variant& v, const nlohmann::json& s) {
+  const auto& it = s["solver"]["iterations"];
+  std::printf("%s [%s]: passed %d; iterations p50 %s p99 %s max %s; not ok %s\n", name.c_str(),
+              variant_name(v), s["passed"].get<bool>() ? 1 : 0, it["p50"].dump().c_str(),
+              it["p99"].dump().c_str(), it["max"].dump().c_str(), s["solver"]["status"].dump().c_str());
+  for (const auto& [k, m] : s["metrics"].items())
+    std::printf("  %-30s %-12s %s\n", k.c_str(), m["value"].dump().c_str(),
+                m["ok"].is_boolean() ? (m["ok"].get<bool>() ? "ok" : "MISSED") : "");
+}
+
+std::vector<Variant> variants_from_env() {
+  std::vector<Variant> all = {
+      {false, false, true}, {true, false, true}, {false, true, true}, {true, true, true}};
+  const char* e = std::getenv("CIID_CAN_PATH_VARIANTS");  // e.g. "0,3": indices into all
+  if (e == nullptr) return all;
+  std::vector<Variant> out;
+  for (const char* p = e; *p != 0; ++p)
+    if (*p >= '0' && *p <= '3') out.push_back(all[static_cast<std::size_t>(*p - '0')]);
+  return out;
+}
+
+}  // namespace
+
+// Measurement (by hand: CIID_CAN_PATH_MEASURE=1): the sanding and the jump under the four variants.
+TEST(CanPathScenario, MeasureVariants) {
+  if (std::getenv("CIID_CAN_PATH_MEASURE") == nullptr) GTEST_SKIP() << "set CIID_CAN_PATH_MEASURE=1";
+  const char* which = std::getenv("CIID_CAN_PATH_SCENARIO");
+  for (const std::string name : {"franka_sanding", "go2_jumping"}) {
+    if (which != nullptr && name != which) continue;
+    for (const Variant& v : variants_from_env()) report_scenario(name, v, run_scenario(name, {}, v).summary);
+  }
 }

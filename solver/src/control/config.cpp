@@ -2,8 +2,8 @@
 #include <filesystem>
 #include <set>
 
-#include "ciid/common/yaml_read.hpp"
 #include "ciid/common/config_error.hpp"
+#include "ciid/common/yaml_read.hpp"
 #include "ciid/control/controller.hpp"
 #include "ciid/dynamics/algorithms.hpp"
 #include "ciid/dynamics/urdf.hpp"
@@ -196,8 +196,8 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
 Controller Controller::from_yaml(const std::string& file) {
   const YAML::Node root = detail::load_yaml_file(file);
   check_keys(root, file, "",
-             {"robot", "environment", "dt", "contact", "actuation", "regularization", "joint_limits",
-              "solver", "tasks"});
+             {"robot", "environment", "dt", "contact", "measured_state", "actuation", "regularization",
+              "joint_limits", "solver", "tasks"});
   // Robot.
   const YAML::Node robot = require(root, file, "", "robot");
   check_keys(robot, file, "robot", {"urdf", "floating_base"});
@@ -222,6 +222,20 @@ Controller Controller::from_yaml(const std::string& file) {
   ControllerSettings cs;
   cs.dt = read_double(root, file, "", "dt", 1e-3);
   if (!(cs.dt > 0.0)) throw ConfigError(file, "dt", "must be > 0");
+
+  // How the measured state is taken (ControllerSettings::measured_state; the constructor checks
+  // the ranges and names the key).
+  if (const YAML::Node ms = root["measured_state"]) {
+    check_keys(ms, file, "measured_state",
+               {"delay_ticks", "joint_position_gain", "joint_velocity_gain", "gap_tolerance"});
+    MeasuredStateSettings& m = cs.measured_state;
+    if (ms["delay_ticks"]) m.delay_ticks = read_int(ms["delay_ticks"], file, "measured_state.delay_ticks");
+    m.joint_position_gain =
+        read_double(ms, file, "measured_state", "joint_position_gain", m.joint_position_gain);
+    m.joint_velocity_gain =
+        read_double(ms, file, "measured_state", "joint_velocity_gain", m.joint_velocity_gain);
+    m.gap_tolerance = read_double(ms, file, "measured_state", "gap_tolerance", m.gap_tolerance);
+  }
 
   // Contacts.
   contact::ContactSettings csett;

@@ -118,6 +118,19 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
   ws_y_ = Eigen::VectorXd::Zero(na_ + n3);
   ws_shat_ = Eigen::VectorXd::Zero(n3);
   ws_ys_ = Eigen::VectorXd::Zero(n3);
+  const MeasuredStateSettings& ms = settings_.measured_state;
+  if (ms.delay_ticks < 0 || ms.delay_ticks > 1)
+    throw ConfigError(source, "measured_state.delay_ticks", "must be 0 or 1");
+  if (!(ms.joint_position_gain > 0.0 && ms.joint_position_gain <= 1.0))
+    throw ConfigError(source, "measured_state.joint_position_gain", "must be in (0, 1]");
+  if (!(ms.joint_velocity_gain > 0.0 && ms.joint_velocity_gain <= 1.0))
+    throw ConfigError(source, "measured_state.joint_velocity_gain", "must be in (0, 1]");
+  if (!(ms.gap_tolerance >= 0.0) || !std::isfinite(ms.gap_tolerance))
+    throw ConfigError(source, "measured_state.gap_tolerance", "must be >= 0");
+  loaded_.assign(static_cast<std::size_t>(nc_), 0);
+  est_ = make_state();
+  est_dv_ = Eigen::VectorXd::Zero(nv_);
+  est_q_tmp_ = Eigen::VectorXd::Zero(M.nq);
 }
 
 Controller::Targets Controller::make_targets() const {
@@ -159,6 +172,42 @@ int Controller::task_index(const std::string& name) const {
 void Controller::reset_warm_start() noexcept {
   solver_.reset_warm_start();
   prev_count_ = 0;
+  have_est_ = false;
+}
+
+const State& Controller::estimate(const State& m) noexcept {
+  const MeasuredStateSettings& ms = settings_.measured_state;
+  const dynamics::Model& M = *model_;
+  const int oq = M.joint_q_offset(), ov = M.joint_v_offset();
+  const double kq = ms.joint_position_gain, kv = ms.joint_velocity_gain;
+  if (!have_est_) {
+    // Nothing predicted yet (first tick, after a reset or a failed step): the measurement.
+    est_.q = m.q;
+    est_.v = m.v;
+    have_est_ = true;
+    return est_;
+  }
+  // Last tick's state moved by the velocity change its step predicted: q ⊕ dt (v + Δv).
+  const auto predict = [&]() noexcept {
+    est_.v += est_dv_;
+    dynamics::integrate(M, est_.q, est_.v, settings_.dt, est_q_tmp_);
+    est_.q = est_q_tmp_;
+  };
+  // The actuated joints: blend toward the measurement; the base: measured.
+  const auto correct = [&]() noexcept {
+    est_.q.tail(na_) += kq * (m.q.tail(na_) - est_.q.tail(na_));
+    est_.v.tail(na_) += kv * (m.v.tail(na_) - est_.v.tail(na_));
+    est_.q.head(oq) = m.q.head(oq);
+    est_.v.head(ov) = m.v.head(ov);
+  };
+  if (ms.delay_ticks == 0) {
+    predict();  // the prior for this tick
+    correct();  // with this tick's measurement
+  } else {
+    correct();  // the measurement is of last tick's state: correct that estimate
+    predict();  // then one tick forward, to the state this tick's torques act on
+  }
+  return est_;
 }
 
 void Controller::hold(const State& state, Targets& targets) noexcept {
@@ -395,7 +444,7 @@ bool Controller::limit_rows(const State& s) noexcept {
   return any;
 }
 
-StepStatus Controller::step(const State& s, const Targets& targets, Command& out) noexcept {
+StepStatus Controller::step(const State& measured, const Targets& targets, Command& out) noexcept {
   const auto t_start = Clock::now();
   const dynamics::Model& M = *model_;
   dynamics::Data& d = *data_;
@@ -403,10 +452,12 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
   diag = Diagnostics{};
   const double dt = settings_.dt;
   const int n3 = 3 * nc_;
+  const State* sp = &measured;
   auto fail = [&](StepStatus st) noexcept {
+    have_est_ = false;  // the torques were not applied as predicted
     out.tau.setZero();
-    if (s.v.size() == nv_ && out.v_next.size() == nv_)
-      out.v_next = s.v;
+    if (sp->v.size() == nv_ && out.v_next.size() == nv_)
+      out.v_next = sp->v;
     else
       out.v_next.setZero();
     out.num_contacts = 0;
@@ -415,14 +466,23 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
     diag.t_total_us = us_since(t_start);
     return st;
   };
-  if (s.q.size() != M.nq || s.v.size() != nv_ || !s.q.allFinite() || !s.v.allFinite() ||
-      targets.size() != tasks_.size() || out.tau.size() != na_ || out.lambda_c.size() != n3) {
+  if (measured.q.size() != M.nq || measured.v.size() != nv_ || !measured.q.allFinite() ||
+      !measured.v.allFinite() || targets.size() != tasks_.size() || out.tau.size() != na_ ||
+      out.lambda_c.size() != n3) {
+    have_est_ = false;
     out.tau.setZero();
     diag.status = StepStatus::kInvalidInput;
     return StepStatus::kInvalidInput;
   }
   for (const TaskTarget& t : targets)
     if (!target_finite(t, na_)) return fail(StepStatus::kInvalidInput);
+  if (settings_.measured_state.estimating()) {
+    sp = &estimate(measured);
+  } else {
+    est_.q = measured.q;
+    est_.v = measured.v;
+  }
+  const State& s = *sp;
   q_ = s.q;
   dynamics::normalize_configuration(M, q_);
 
@@ -498,9 +558,20 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
   P.C.noalias() = Zc.transpose() * Za;
   P.D.noalias() = Zc.transpose() * Zc;
   P.g.head(3 * nact).noalias() = contacts_.jacobian().topRows(3 * nact) * vfr_;
+  const double tol = settings_.measured_state.gap_tolerance;
   for (int i = 0; i < nc_; ++i) {
     if (i < nact) {
-      P.g[3 * i + 2] += contacts_[i].gap / dt;
+      // A contact the last step kept loaded stays touching while its gap is within the
+      // measurement's resolution: no position correction for it (hysteresis: a contact not loaded
+      // must close its whole gap, so the approach still ends on the surface).
+      double gap = contacts_[i].gap;
+      if (gap < 0.0 && gap >= -tol) gap = 0.0;  // an apparent penetration: no push-out
+      if (tol > 0.0 && std::abs(gap) <= tol)
+        for (int k = 0; k < prev_count_; ++k)
+          if (prev_ids_[static_cast<std::size_t>(k)] == contacts_[i].id &&
+              loaded_[static_cast<std::size_t>(k)])
+            gap = 0.0;
+      P.g[3 * i + 2] += gap / dt;
       P.mu[i] = contacts_[i].mu;
     } else {
       // Empty slot: no coupling and a separating velocity, so its only solution is lambda = 0.
@@ -544,12 +615,17 @@ StepStatus Controller::step(const State& s, const Targets& targets, Command& out
   tmp_nv_.noalias() += Zc * res.lambda_c;
   llt_.matrixU().solveInPlace(tmp_nv_);
   out.v_next = vfr_ + tmp_nv_;
+  est_dv_ = out.v_next - s.v;  // the prior of the next tick's estimate
   out.num_contacts = nact;
   out.lambda_c = res.lambda_c;
   for (int i = 0; i < nc_; ++i) {
     out.contact_ids[static_cast<std::size_t>(i)] = i < nact ? contacts_[i].id : contact::ContactId{};
     out.contact_frames[static_cast<std::size_t>(i)] = i < nact ? contacts_[i].frame : -1;
     out.modes[static_cast<std::size_t>(i)] = res.modes[static_cast<std::size_t>(i)];
+    // By slot, as prev_ids_ (set for this tick's contacts in remap_warm_start).
+    loaded_[static_cast<std::size_t>(i)] = i < nact &&
+                                           res.modes[static_cast<std::size_t>(i)] != qpcc::Mode::Break &&
+                                           res.lambda_c[3 * i + 2] > 0.0;
   }
   diag.status = st == qpcc::Status::Solved ? StepStatus::kOk : StepStatus::kNotConverged;
   diag.t_total_us = us_since(t_start);

@@ -159,9 +159,25 @@ class TargetScript {
 
 // ---- the in-process lockstep harness --------------------------------------------------------
 
+// What lies between the simulator and the controller in the harness. Without one the controller
+// sees the simulator's exact state before each step and its torques drive that step. A test puts a
+// model of a hardware path here (e.g. the CAN motors' quantization and their replies one tick old:
+// tests/integration/can_path_test.cpp) to measure what that path does to a scenario in process.
+class Link {
+ public:
+  virtual ~Link() = default;
+  // Configure time, once, before the first tick.
+  virtual void attach(const sim::Simulator& sim, const control::Controller& controller) = 0;
+  // Each tick, before the step: the state the controller sees (sized as make_state()).
+  virtual void measure(const sim::Simulator& sim, control::State& state) = 0;
+  // Each tick: the actuated joints' torques the step applies for the controller's `tau` (na).
+  virtual void actuate(const sim::Simulator& sim, const Eigen::VectorXd& tau, Eigen::VectorXd& applied) = 0;
+};
+
 class Harness {
  public:
-  explicit Harness(const Scenario& scenario);
+  // `link` (optional, not owned, outlives the harness): see Link.
+  explicit Harness(const Scenario& scenario, Link* link = nullptr);
   ~Harness();
   Harness(const Harness&) = delete;
   Harness& operator=(const Harness&) = delete;
@@ -187,8 +203,10 @@ class Harness {
   sim::Scene scene_;
   std::unique_ptr<sim::Simulator> sim_;
   std::unique_ptr<TargetScript> script_;
+  Link* link_ = nullptr;
   control::State state_;
   control::Command cmd_;
+  Eigen::VectorXd applied_;  // na: torques through the link
   Trace trace_;
   long tick_ = 0;
   double ctrl_fn_ = 0.0;  // last tick's predicted normal force sum [N]

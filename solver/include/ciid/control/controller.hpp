@@ -41,6 +41,30 @@ enum class StepStatus : std::uint8_t {
 };
 const char* to_string(StepStatus s) noexcept;
 
+// How step() treats the measured state (docs/controller.md, "Measured state"). The defaults take it
+// as exact and current (the simulator in process, the DDS lockstep): step() then uses it as is.
+// Over CAN the joint state is the drivers' replies to the previous tick's frames (one tick old) and
+// the MIT frames quantize it (16-bit position, 12-bit velocity over the motor's ranges).
+struct MeasuredStateSettings {
+  // 0 or 1: the state handed to step() is this many ticks old. With 1, step() moves it one tick
+  // forward by the velocity change its previous step predicted for the torques it sent (the
+  // QPCC's v+ − v, contact impulses included), so the torques are computed for the state they act on.
+  int delay_ticks = 0;
+  // (0, 1]: weight of the measured actuated-joint position / velocity against the controller's own
+  // one-tick prediction of them (a fixed-gain observer; 1 takes the measurement as is). A floating
+  // base's state is always taken as measured.
+  double joint_position_gain = 1.0;
+  double joint_velocity_gain = 1.0;
+  // m, >= 0: a contact the previous step loaded (not break, normal impulse > 0) counts as touching
+  // while its gap is within ±gap_tolerance (no position correction in its row). A gap error of e
+  // asks the QPCC for a normal velocity of e/dt: 0.2 mm of encoder quantization at the pad is
+  // 0.2 m/s and hundreds of newtons. A contact not loaded keeps its whole gap (the approach).
+  double gap_tolerance = 0.0;
+  [[nodiscard]] bool estimating() const noexcept {
+    return delay_ticks != 0 || joint_position_gain != 1.0 || joint_velocity_gain != 1.0;
+  }
+};
+
 struct ControllerSettings {
   double dt = 1e-3;                     // control period [s]
   double torque_regularization = 1e-8;  // Wa on lambda_a
@@ -53,6 +77,7 @@ struct ControllerSettings {
   bool regularize_to_equilibrium = false;
   bool joint_limits = true;
   double joint_limit_weight = 1e4;
+  MeasuredStateSettings measured_state{};
   // QPCC settings: qpcc's defaults, polish included (exact optimum of the identified mode piece;
   // a warm Go2 tick then needs no ALM iteration). The controller configs are tuned for it
   // (docs/controller.md, "Cost"); the YAML may turn it off.
@@ -113,11 +138,15 @@ class Controller {
   // orientations, CoM, posture; zero velocity, acceleration, force).
   void hold(const State& state, Targets& targets) noexcept;
 
-  // Real-time safe: one control tick.
+  // Real-time safe: one control tick. `state` is the measured state (see MeasuredStateSettings:
+  // with estimation on, the tick runs on estimated() and assumes each step's torques were applied
+  // until the next step).
   StepStatus step(const State& state, const Targets& targets, Command& out) noexcept;
 
-  // The next step starts the solver cold.
+  // The next step starts the solver cold and the state estimate from the measurement alone.
   void reset_warm_start() noexcept;
+  // The state the last step ran on (its measurement when estimation is off).
+  [[nodiscard]] const State& estimated() const noexcept { return est_; }
   // Replaces the QPCC settings (tolerances, iteration/time budget). Not for the tick thread.
   void set_solver_settings(const qpcc::Settings& s) noexcept {
     settings_.solver = s;
@@ -143,6 +172,7 @@ class Controller {
   void build_contact_reference() noexcept;
   void remap_warm_start() noexcept;
   bool limit_rows(const State& s) noexcept;
+  const State& estimate(const State& measured) noexcept;
 
   std::shared_ptr<const dynamics::Model> model_;
   std::unique_ptr<dynamics::Data> data_;
@@ -168,6 +198,11 @@ class Controller {
   int prev_count_ = 0;
   int limited_ = 0;
   Eigen::VectorXd ws_xhat_, ws_y_, ws_shat_, ws_ys_;  // remap scratch
+  // Measured-state estimate: the state of the last step, its predicted velocity change (v+ − v).
+  State est_;
+  Eigen::VectorXd est_dv_, est_q_tmp_;
+  bool have_est_ = false;
+  std::vector<std::uint8_t> loaded_;  // by slot of prev_ids_: the last step loaded that contact
 };
 
 }  // namespace ciid::control
