@@ -1,12 +1,14 @@
 // ciidd + ciid-sim in real time over DDS on this machine (SCHED_FIFO when allowed), the Go2 standing
 // on the QPCC controller for 30 s. What it asserts: the loop holds 1 kHz on average (trace rows per
-// second of their own timestamps, and ticks per slot), no trace sample lost, the controller never
-// failed and the robot stood. What it only reports (RecordProperty and stdout; the issue asks for
-// no pass/fail on them, the machine is shared): overruns, wake-up latency, tick duration and the
-// age of the state each tick used. bench/e2e measures the same figures as a benchmark.
+// second of their own timestamps, and ticks per slot), at most 1% of the trace lost (best effort;
+// none dropped by the recorder), the controller never failed and the robot stood. What it only reports
+// (RecordProperty and stdout; the issue asks for no pass/fail on them, the machine is shared): overruns,
+// wake-up latency, tick duration and the age of the state each tick used. bench/e2e measures the same figures
+// as a benchmark.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "pair.hpp"  // Csv
 #include "realtime_pair.hpp"
@@ -28,8 +30,20 @@ TEST(RealtimeDds, Go2StandsThirtySecondsAndTheLoopHoldsOneKilohertzOnAverage) {
   ASSERT_EQ(p.record.status, 0) << rlog;
   EXPECT_EQ(p.daemon.status, 0) << dlog;
   EXPECT_EQ(p.sim.status, 0) << slog;
-  EXPECT_NE(rlog.find("(0 lost in transport, 0 dropped by the recorder, 0 invalid"), std::string::npos)
+  // Best effort: a loaded machine loses some trace samples on the way (81 and 158 of 30,000 at load
+  // ~6-7 on 2 cores; none at ~4.5), counted by the recorder from the sequence gaps. None may be
+  // dropped by the recorder itself or invalid.
+  unsigned long long rows = 0, lost = 0, dropped = 0, invalid = 0;
+  ASSERT_EQ(std::sscanf(rlog.c_str(),
+                        "recorded %llu ticks to %*s (%llu lost in transport, %llu dropped by the "
+                        "recorder, %llu invalid",
+                        &rows, &lost, &dropped, &invalid),
+            4)
       << rlog;
+  EXPECT_EQ(dropped, 0u) << rlog;
+  EXPECT_EQ(invalid, 0u) << rlog;
+  EXPECT_LE(lost, rows / 100) << rlog;
+  RecordProperty("trace_lost", std::to_string(lost));
   // Real time: the trace is a best-effort stream (a slow reader must never hold the loop), and
   // the recorder found so (its reliable reader was refused as incompatible).
   EXPECT_NE(rlog.find("from a best-effort (real-time) trace"), std::string::npos) << rlog;
