@@ -25,6 +25,11 @@ namespace msg = ciid::transport::msg;
 namespace tr = ciid::transport;
 using namespace std::chrono_literals;
 
+// The simulator's frontend and the peer are two participants in this process: intraprocess delivery
+// off before either exists (transport::set_intraprocess_delivery: with it on, Fast DDS 2.9 can
+// deadlock two participants' event threads, and the next endpoint deletion then hangs).
+const bool kIntraprocessOff = (tr::set_intraprocess_delivery(false), true);
+
 tr::ParticipantOptions peer(const std::string& ns) {
   tr::ParticipantOptions p;
   p.ns = ns;
