@@ -13,11 +13,6 @@ namespace ciid::test {
 
 using namespace std::chrono_literals;
 
-// These tests hold several participants in one process (the daemon's, a fake peer's): Fast DDS's
-// intraprocess delivery off before any exists, so they talk over shared memory as separate
-// processes do (with it on, Fast DDS 2.9 can deadlock; transport::set_intraprocess_delivery).
-inline const bool kIntraprocessOff = (transport::set_intraprocess_delivery(false), true);
-
 inline constexpr std::size_t kN = 3;
 
 // Polls c every ms until it holds or timeout passes.

@@ -23,6 +23,14 @@ namespace msg = ciid::transport::msg;
 using namespace ciid::test;
 
 namespace {
+// Several participants in this process (the daemon's, the fake simulator's and recorders'):
+// intraprocess delivery off before any exists, so the readers get the trace over shared memory as
+// `ciid record` and `ciid scenario` in their own processes do, and Fast DDS 2.9's liveliness
+// deadlock between two participants' event threads cannot happen (transport::set_intraprocess_delivery).
+// (dds_io_test keeps it on: its tests write single samples right after a one-sided match, which
+// only intraprocess delivery makes safe.)
+const bool kIntraprocessOff = (tr::set_intraprocess_delivery(false), true);
+
 // The trace readers of the lockstep tools (SubscriberOptions::lossless): `ciid record` pops a
 // queue, the scenario runner's TraceFeed (cli/cmd_scenario.cpp) takes each sample in on_sample.
 tr::SubscriberOptions<msg::Trace> lossless_queue() {
@@ -67,9 +75,8 @@ struct TraceRig {
 // waits) instead of dropping. A reader that then hangs in its callback costs trace samples
 // (counted), and every wait of the loop stays bounded by trace_block_ns.
 TEST(DdsIo, LockstepTraceIsReliableAndSlowLosslessReadersLoseNothing) {
-  // Intraprocess delivery is off in this binary (dds_io_fixture.hpp): the readers get the samples
-  // over shared memory, as `ciid record` and `ciid scenario` in their own processes do (with it on,
-  // Fast DDS would hand each sample to them inside write()).
+  // Intraprocess delivery is off in this binary (above): with it on, Fast DDS would hand each
+  // sample to the readers inside write().
   const std::string ns = "ciid_reliable_trace_test_" + std::to_string(getpid());
   tr::Participant rec = fake_participant(ns);
   tr::Participant feed_part = fake_participant(ns);
