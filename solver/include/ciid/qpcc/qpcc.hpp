@@ -102,7 +102,7 @@ struct Settings {
   // When the largest raise factor reaches this on a failed outer iteration, the raises start over
   // (iterate, multipliers and mode profile kept): a point where the copies cannot meet is left
   // instead of frozen by ever larger penalties. 0 = never.
-  double bcl_restart_ratio = 1e5;
+  double bcl_restart_ratio = 1e7;
 
   // Mode-aware penalty profile: a block whose copy sits on its constraint (an actuator at a bound,
   // λ̂ = 0 of a breaking contact, σ̂ = 0 of a sticking one) gets its penalty multiplied by
