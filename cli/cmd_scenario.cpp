@@ -705,7 +705,9 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
     return fs::path(rel).is_absolute() ? rel : fs::weakly_canonical(base / rel).string();
   };
   d["robot"]["model"] = absol(d["robot"]["model"].as<std::string>());
-  d["controller"]["file"] = can_controller_file(d, dtemplate, sc.controller_file, out).string();
+  // Over CAN the scenario's controller.can_set applies (controller_can.yaml), then the daemon config's.
+  d["controller"]["file"] =
+      can_controller_file(d, dtemplate, can ? sc.controller_can_file : sc.controller_file, out).string();
   d["lockstep"]["enabled"] = true;
   d["lockstep"]["trace_readers"] = 2;  // ciid record and this command (the script's feedback)
   d["lockstep"]["wait_for_targets"] = true;

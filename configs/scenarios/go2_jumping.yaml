@@ -30,6 +30,14 @@ controller:
   # but here predicted sliding feet and lost one as soon as the base target moved.
   set:
     solver: {max_iter: 2000, eps_abs: 1.0e-10, eps_rel: 1.0e-10}
+  # Over CAN (`--can`) the joint state is the MIT replies': 16-bit position over ±12.5 rad, i.e.
+  # 2.5e-4 rad at the hip and thigh (gear 1.5; 1.5e-4 at the calf), one tick old. Taken as is, the
+  # quantized position puts the feet's gaps off by tens of µm, which the one-tick contact model
+  # turns into large normal velocities: the landing ended on 0-3 feet (tests/integration/
+  # can_path_test.cpp). The estimate keeps the controller's own prediction within one step of
+  # each reading and takes the loaded feet's normal velocity as zero (docs/controller.md).
+  can_set:
+    measured_state: {joint_position_gain: 0.0, joint_position_step: 2.543e-4, project_contacts: true}
 
 scene:
   robot:

@@ -361,23 +361,38 @@ struct ScenarioRun {
 };
 
 // The scenario's daemon config over CAN: NAME_vcan.yaml next to its `daemon.file` (as --can).
-ScenarioRun run_scenario(const std::string& name, std::vector<std::string> sets, const Variant& var) {
+ScenarioRun run_scenario(const std::string& name, std::vector<std::string> sets, const Variant& var,
+                         bool can_set = false) {
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("ciid_can_path_" + name + "_" + std::to_string(::getpid()));
   if (const char* e = std::getenv("CIID_CAN_PATH_SET")) sets.emplace_back(e);
-  const scenario::Scenario sc =
+  scenario::Scenario sc =
       scenario::load_scenario(test::config_path("scenarios/" + name + ".yaml"), sets, dir);
+  // As `--can` runs it: the scenario's controller.can_set applied.
+  if (can_set) sc.controller_file = sc.controller_can_file;
   std::filesystem::path dfile = sc.daemon_template;
   dfile.replace_filename(dfile.stem().string() + "_vcan.yaml");
   const DaemonConfig cfg = load_config(dfile);
-  if (const char* e = std::getenv("CIID_CAN_PATH_MS")) {  // measurement by hand: "delay,kq,kv,tol"
-    double d = 0, kq = 1, kv = 1, tol = 0;
-    std::sscanf(e, "%lf,%lf,%lf,%lf", &d, &kq, &kv, &tol);
+  if (const char* e = std::getenv("CIID_CAN_PATH_MS")) {  // measurement by hand: "delay,kq,kv,project,steps"
+    double d = 0, kq = 1, kv = 1, proj = 0, steps = 0;
+    std::sscanf(e, "%lf,%lf,%lf,%lf,%lf", &d, &kq, &kv, &proj, &steps);
     YAML::Node c = YAML::LoadFile(sc.controller_file.string());
     c["measured_state"]["delay_ticks"] = static_cast<int>(d);
     c["measured_state"]["joint_position_gain"] = kq;
     c["measured_state"]["joint_velocity_gain"] = kv;
-    c["measured_state"]["gap_tolerance"] = tol;
+    c["measured_state"]["project_contacts"] = proj != 0;
+    if (steps != 0) {
+      const control::Controller ctrl = control::Controller::from_yaml(sc.controller_file.string());
+      std::vector<double> ps, vs;
+      for (int j = 0; j < ctrl.na(); ++j)
+        for (const auto& mc : cfg.motors)
+          if (mc.joint == ctrl.model().joint_names[static_cast<std::size_t>(j)]) {
+            ps.push_back((mc.ranges.p_max - mc.ranges.p_min) / 65535.0 / mc.gear_ratio);
+            vs.push_back(2.0 * mc.ranges.v_max / 4095.0 / mc.gear_ratio);
+          }
+      c["measured_state"]["joint_position_step"] = ps;
+      c["measured_state"]["joint_velocity_step"] = vs;
+    }
     std::ofstream(sc.controller_file) << YAML::Dump(c);
   }
   ScenarioLink link(cfg, var);
@@ -420,6 +435,26 @@ TEST(CanPathScenario, MeasureVariants) {
   const char* which = std::getenv("CIID_CAN_PATH_SCENARIO");
   for (const std::string name : {"franka_sanding", "go2_jumping"}) {
     if (which != nullptr && name != which) continue;
-    for (const Variant& v : variants_from_env()) report_scenario(name, v, run_scenario(name, {}, v).summary);
+    const bool can_set = std::getenv("CIID_CAN_PATH_CAN_SET") != nullptr;
+    for (const Variant& v : variants_from_env())
+      report_scenario(name, v, run_scenario(name, {}, v, can_set).summary);
   }
+}
+
+// The Go2 jump on the CAN path (MIT quantization and replies one tick old, as over vcan): with
+// the scenario's controller.can_set (the estimate held in each position reading's cell, loaded
+// feet without normal velocity) every bound is met; the same run taking the readings as they are
+// lands on fewer than four feet (measured: none resting at the end).
+TEST(CanPathScenario, Go2JumpWithinBoundsOnTheQuantizedOneTickOldState) {
+  const Variant can{true, true, true};
+  const ScenarioRun fixed = run_scenario("go2_jumping", {}, can, true);
+  report_scenario("go2_jumping (can_set)", can, fixed.summary);
+  for (const auto& [name, m] : fixed.summary["metrics"].items())
+    EXPECT_TRUE(!m["ok"].is_boolean() || m["ok"].get<bool>()) << name << ": " << m.dump();
+  EXPECT_TRUE(fixed.summary["passed"].get<bool>());
+  EXPECT_GE(fixed.summary["metrics"]["contacts_broken_by_controller"]["value"].get<double>(), 4);
+  const ScenarioRun raw = run_scenario("go2_jumping", {}, can, false);
+  report_scenario("go2_jumping (readings as they are)", can, raw.summary);
+  EXPECT_LT(raw.summary["metrics"]["contacts_remade"]["value"].get<double>(), 4)
+      << "the case the estimate fixes";
 }

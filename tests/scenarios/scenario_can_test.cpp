@@ -94,7 +94,9 @@ TEST(ScenarioCan, Go2PushOverVcanWithinBounds) {
   EXPECT_TRUE(m["feet_on_ground"]["ok"].get<bool>()) << m["feet_on_ground"].dump();
 }
 
-// Not run (DISABLED_): over CAN the tick runs on the joint state of the tick before (the replies
+// Not run (DISABLED_). Measured in process since (can_path_test, docs/scenarios.md "Over CAN, in
+// process"): the MIT position quantization alone breaks it, not the lag; no measured_state setting
+// tried fixes it yet. Earlier: over CAN the tick runs on the joint state of the tick before (the replies
 // to the previous tick's frames, as on the robot) and the MIT protocol quantizes it; in contact the
 // QPCC then stops at max_iter on most ticks (3000-6000 inner iterations where the DDS run needs
 // 1-10), about 1 s a tick in the guest, so 6.5 s of sanding takes hours there. With the polish
@@ -127,8 +129,10 @@ TEST(ScenarioCan, DISABLED_Go2JumpOverVcanWithinBoundsAt7cm) {
   expect_jump(s);
 }
 
-// Not run (DISABLED_): the nominal jump (15 cm) over CAN lands on two feet (contacts_remade 2 < 4,
-// landing orientation error 0.152 > 0.15 rad, measured in the guest), one tick of state delay.
+// Not run (DISABLED_): the nominal jump (15 cm) over CAN. Readings as they are it landed on two feet
+// (contacts_remade 2 < 4, landing orientation error 0.152 > 0.15 rad, in the guest); with the
+// scenario's controller.can_set (the measured_state estimate, session 6), which meets every bound on
+// the same data in process (can_path_test), the guest run re-made 3 (landing 0.137 rad, within).
 TEST(ScenarioCan, DISABLED_Go2JumpOverVcanWithinBounds) {
   const nlohmann::json s = run_checked("go2_jumping");
   ASSERT_FALSE(s.is_null());

@@ -227,14 +227,22 @@ Controller Controller::from_yaml(const std::string& file) {
   // the ranges and names the key).
   if (const YAML::Node ms = root["measured_state"]) {
     check_keys(ms, file, "measured_state",
-               {"delay_ticks", "joint_position_gain", "joint_velocity_gain", "gap_tolerance"});
+               {"delay_ticks", "joint_position_gain", "joint_velocity_gain", "project_contacts",
+                "joint_position_step", "joint_velocity_step"});
     MeasuredStateSettings& m = cs.measured_state;
     if (ms["delay_ticks"]) m.delay_ticks = read_int(ms["delay_ticks"], file, "measured_state.delay_ticks");
     m.joint_position_gain =
         read_double(ms, file, "measured_state", "joint_position_gain", m.joint_position_gain);
     m.joint_velocity_gain =
         read_double(ms, file, "measured_state", "joint_velocity_gain", m.joint_velocity_gain);
-    m.gap_tolerance = read_double(ms, file, "measured_state", "gap_tolerance", m.gap_tolerance);
+    if (ms["joint_position_step"])
+      m.joint_position_step = read_axes(ms["joint_position_step"], file, "measured_state.joint_position_step",
+                                        na, 0.0, "joint_position_step");
+    if (ms["joint_velocity_step"])
+      m.joint_velocity_step = read_axes(ms["joint_velocity_step"], file, "measured_state.joint_velocity_step",
+                                        na, 0.0, "joint_velocity_step");
+    if (ms["project_contacts"])
+      m.project_contacts = read_bool(ms["project_contacts"], file, "measured_state.project_contacts");
   }
 
   // Contacts.

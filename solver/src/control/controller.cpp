@@ -121,13 +121,24 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
   const MeasuredStateSettings& ms = settings_.measured_state;
   if (ms.delay_ticks < 0 || ms.delay_ticks > 1)
     throw ConfigError(source, "measured_state.delay_ticks", "must be 0 or 1");
-  if (!(ms.joint_position_gain > 0.0 && ms.joint_position_gain <= 1.0))
-    throw ConfigError(source, "measured_state.joint_position_gain", "must be in (0, 1]");
-  if (!(ms.joint_velocity_gain > 0.0 && ms.joint_velocity_gain <= 1.0))
-    throw ConfigError(source, "measured_state.joint_velocity_gain", "must be in (0, 1]");
-  if (!(ms.gap_tolerance >= 0.0) || !std::isfinite(ms.gap_tolerance))
-    throw ConfigError(source, "measured_state.gap_tolerance", "must be >= 0");
+  if (!(ms.joint_position_gain >= 0.0 && ms.joint_position_gain <= 1.0))
+    throw ConfigError(source, "measured_state.joint_position_gain", "must be in [0, 1]");
+  if (!(ms.joint_velocity_gain >= 0.0 && ms.joint_velocity_gain <= 1.0))
+    throw ConfigError(source, "measured_state.joint_velocity_gain", "must be in [0, 1]");
+  for (const auto& [v, key] : {std::pair{&ms.joint_position_step, "measured_state.joint_position_step"},
+                               std::pair{&ms.joint_velocity_step, "measured_state.joint_velocity_step"}})
+    if ((v->size() != 0 && v->size() != na_) || !v->allFinite() || (v->size() > 0 && v->minCoeff() < 0.0))
+      throw ConfigError(source, key, "expected one value >= 0 per actuated joint");
+  if ((ms.joint_position_gain == 0.0 && ms.joint_position_step.size() == 0) ||
+      (ms.joint_velocity_gain == 0.0 && ms.joint_velocity_step.size() == 0))
+    throw ConfigError(source, "measured_state",
+                      "a gain of 0 needs the joint's step (else the measurement is unused)");
   loaded_.assign(static_cast<std::size_t>(nc_), 0);
+  stuck_.assign(static_cast<std::size_t>(nc_), 0);
+  proj_J_ = Eigen::MatrixXd::Zero(n3, nv_);
+  proj_Y_ = Eigen::MatrixXd::Zero(nv_, n3);
+  proj_G_ = Eigen::MatrixXd::Zero(n3, n3);
+  proj_r_ = Eigen::VectorXd::Zero(n3);
   est_ = make_state();
   est_dv_ = Eigen::VectorXd::Zero(nv_);
   est_q_tmp_ = Eigen::VectorXd::Zero(M.nq);
@@ -197,6 +208,14 @@ const State& Controller::estimate(const State& m) noexcept {
   const auto correct = [&]() noexcept {
     est_.q.tail(na_) += kq * (m.q.tail(na_) - est_.q.tail(na_));
     est_.v.tail(na_) += kv * (m.v.tail(na_) - est_.v.tail(na_));
+    if (ms.joint_position_step.size() == na_)
+      est_.q.tail(na_) = est_.q.tail(na_)
+                             .cwiseMax(m.q.tail(na_) - ms.joint_position_step)
+                             .cwiseMin(m.q.tail(na_) + ms.joint_position_step);
+    if (ms.joint_velocity_step.size() == na_)
+      est_.v.tail(na_) = est_.v.tail(na_)
+                             .cwiseMax(m.v.tail(na_) - ms.joint_velocity_step)
+                             .cwiseMin(m.v.tail(na_) + ms.joint_velocity_step);
     est_.q.head(oq) = m.q.head(oq);
     est_.v.head(ov) = m.v.head(ov);
   };
@@ -207,7 +226,45 @@ const State& Controller::estimate(const State& m) noexcept {
     correct();  // the measurement is of last tick's state: correct that estimate
     predict();  // then one tick forward, to the state this tick's torques act on
   }
+  project_contact_velocity();
   return est_;
+}
+
+void Controller::project_contact_velocity() noexcept {
+  // A rigid contact the last step kept loaded does not move along its normal (nor at all when it
+  // stuck): remove that motion from the estimate, v ← v − M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹ J v (the M-metric
+  // projection, i.e. the inelastic impulse the surface applies). The rest of the estimate is
+  // untouched. Quantized joint velocities give the pad an apparent normal velocity of ~1 mm/s,
+  // which the one-tick contact model turns into m·v/dt ≈ 3 N of force error. Uses the last step's
+  // contact Jacobians and Cholesky factor of M (one tick old, like the flags).
+  if (!settings_.measured_state.project_contacts) return;
+  int n = 0;
+  for (int k = 0; k < prev_count_ && n + 3 <= 3 * nc_; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    if (!loaded_[kk]) continue;
+    const auto J = contacts_.jacobian().middleRows(3 * k, 3);
+    if (stuck_[kk]) {
+      proj_J_.middleRows(n, 3) = J;
+      n += 3;
+    } else {
+      proj_J_.row(n++) = J.row(2);
+    }
+  }
+  if (n == 0) return;
+  auto Y = proj_Y_.leftCols(n);
+  Y = proj_J_.topRows(n).transpose();
+  llt_.matrixL().solveInPlace(Y);  // Y = L⁻¹ Jᵀ
+  auto G = proj_G_.topLeftCorner(n, n);
+  G.noalias() = Y.transpose() * Y;  // J M⁻¹ Jᵀ
+  G.diagonal().array() += 1e-12 * (1.0 + G.diagonal().maxCoeff());
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> chol(G);  // in place: no allocation
+  if (chol.info() != Eigen::Success) return;
+  auto r = proj_r_.head(n);
+  r.noalias() = proj_J_.topRows(n) * est_.v;
+  chol.solveInPlace(r);
+  tmp_nv2_.noalias() = proj_J_.topRows(n).transpose() * r;
+  llt_.solveInPlace(tmp_nv2_);
+  est_.v -= tmp_nv2_;
 }
 
 void Controller::hold(const State& state, Targets& targets) noexcept {
@@ -558,20 +615,9 @@ StepStatus Controller::step(const State& measured, const Targets& targets, Comma
   P.C.noalias() = Zc.transpose() * Za;
   P.D.noalias() = Zc.transpose() * Zc;
   P.g.head(3 * nact).noalias() = contacts_.jacobian().topRows(3 * nact) * vfr_;
-  const double tol = settings_.measured_state.gap_tolerance;
   for (int i = 0; i < nc_; ++i) {
     if (i < nact) {
-      // A contact the last step kept loaded stays touching while its gap is within the
-      // measurement's resolution: no position correction for it (hysteresis: a contact not loaded
-      // must close its whole gap, so the approach still ends on the surface).
-      double gap = contacts_[i].gap;
-      if (gap < 0.0 && gap >= -tol) gap = 0.0;  // an apparent penetration: no push-out
-      if (tol > 0.0 && std::abs(gap) <= tol)
-        for (int k = 0; k < prev_count_; ++k)
-          if (prev_ids_[static_cast<std::size_t>(k)] == contacts_[i].id &&
-              loaded_[static_cast<std::size_t>(k)])
-            gap = 0.0;
-      P.g[3 * i + 2] += gap / dt;
+      P.g[3 * i + 2] += contacts_[i].gap / dt;
       P.mu[i] = contacts_[i].mu;
     } else {
       // Empty slot: no coupling and a separating velocity, so its only solution is lambda = 0.
@@ -623,9 +669,9 @@ StepStatus Controller::step(const State& measured, const Targets& targets, Comma
     out.contact_frames[static_cast<std::size_t>(i)] = i < nact ? contacts_[i].frame : -1;
     out.modes[static_cast<std::size_t>(i)] = res.modes[static_cast<std::size_t>(i)];
     // By slot, as prev_ids_ (set for this tick's contacts in remap_warm_start).
-    loaded_[static_cast<std::size_t>(i)] = i < nact &&
-                                           res.modes[static_cast<std::size_t>(i)] != qpcc::Mode::Break &&
-                                           res.lambda_c[3 * i + 2] > 0.0;
+    const auto si = static_cast<std::size_t>(i);
+    loaded_[si] = i < nact && res.modes[si] != qpcc::Mode::Break && res.lambda_c[3 * i + 2] > 0.0;
+    stuck_[si] = loaded_[si] && res.modes[si] == qpcc::Mode::Stick;
   }
   diag.status = st == qpcc::Status::Solved ? StepStatus::kOk : StepStatus::kNotConverged;
   diag.t_total_us = us_since(t_start);

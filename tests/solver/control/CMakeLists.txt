@@ -1,1 +1,2 @@
 ciid_add_test(NAME test_controller SOURCES controller_test.cpp LIBS ciid::solver ALLOC_COUNTER)
+ciid_add_test(NAME test_controller_measured_state SOURCES measured_state_test.cpp LIBS ciid::solver ALLOC_COUNTER)

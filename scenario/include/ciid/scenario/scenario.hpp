@@ -76,8 +76,10 @@ struct Scenario {
   double duration = 1.0;
   YAML::Node root;                        // after --set overrides and parameter substitution
   std::filesystem::path controller_file;  // generated (environment and overrides applied)
-  std::filesystem::path scene_file;       // generated (environment, initial state applied)
-  std::string track_frame;                // frame recorded in the trace ("" = none)
+  std::filesystem::path
+      controller_can_file;           // the same with `controller.can_set` (= controller_file without)
+  std::filesystem::path scene_file;  // generated (environment, initial state applied)
+  std::string track_frame;           // frame recorded in the trace ("" = none)
   std::vector<Phase> phases;
   std::vector<MetricSpec> metrics;
   double overrun_us = 1000.0;             // controller step time counted as an overrun

@@ -50,18 +50,24 @@ struct MeasuredStateSettings {
   // forward by the velocity change its previous step predicted for the torques it sent (the
   // QPCC's v+ − v, contact impulses included), so the torques are computed for the state they act on.
   int delay_ticks = 0;
-  // (0, 1]: weight of the measured actuated-joint position / velocity against the controller's own
+  // [0, 1]: weight of the measured actuated-joint position / velocity against the controller's own
   // one-tick prediction of them (a fixed-gain observer; 1 takes the measurement as is). A floating
   // base's state is always taken as measured.
   double joint_position_gain = 1.0;
   double joint_velocity_gain = 1.0;
-  // m, >= 0: a contact the previous step loaded (not break, normal impulse > 0) counts as touching
-  // while its gap is within ±gap_tolerance (no position correction in its row). A gap error of e
-  // asks the QPCC for a normal velocity of e/dt: 0.2 mm of encoder quantization at the pad is
-  // 0.2 m/s and hundreds of newtons. A contact not loaded keeps its whole gap (the approach).
-  double gap_tolerance = 0.0;
+  // rad, rad/s per actuated joint (empty: none): the measurement's resolution (the encoder's or the
+  // protocol's step, e.g. 25 rad / 65535 for MIT's 16-bit position over ±12.5 rad, divided by the
+  // gear ratio). The estimate is then kept within ±step of the measurement: a quantized value only
+  // says the true one lies in that cell, and inside it the prediction, which is consistent with
+  // the contacts, is the better guess (with gain 0, the estimate is the prediction clamped to the
+  // cell: no quantization error reaches a contact's gap while the prediction stays in it).
+  Eigen::VectorXd joint_position_step, joint_velocity_step;
+  // The estimate's velocity of each contact the previous step loaded is set to zero along its
+  // normal (all three axes when it stuck), by the M-metric projection (the surface's impulse).
+  bool project_contacts = false;
   [[nodiscard]] bool estimating() const noexcept {
-    return delay_ticks != 0 || joint_position_gain != 1.0 || joint_velocity_gain != 1.0;
+    return delay_ticks != 0 || joint_position_gain != 1.0 || joint_velocity_gain != 1.0 || project_contacts ||
+           joint_position_step.size() > 0 || joint_velocity_step.size() > 0;
   }
 };
 
@@ -173,6 +179,7 @@ class Controller {
   void remap_warm_start() noexcept;
   bool limit_rows(const State& s) noexcept;
   const State& estimate(const State& measured) noexcept;
+  void project_contact_velocity() noexcept;
 
   std::shared_ptr<const dynamics::Model> model_;
   std::unique_ptr<dynamics::Data> data_;
@@ -202,7 +209,10 @@ class Controller {
   State est_;
   Eigen::VectorXd est_dv_, est_q_tmp_;
   bool have_est_ = false;
-  std::vector<std::uint8_t> loaded_;  // by slot of prev_ids_: the last step loaded that contact
+  std::vector<std::uint8_t> loaded_;          // by slot of prev_ids_: the last step loaded that contact
+  std::vector<std::uint8_t> stuck_;           //   ... and predicted it to stick
+  Eigen::MatrixXd proj_J_, proj_Y_, proj_G_;  // contact projection scratch (3nc x nv, nv x 3nc, 3nc²)
+  Eigen::VectorXd proj_r_;
 };
 
 }  // namespace ciid::control

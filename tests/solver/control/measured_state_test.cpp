@@ -1,0 +1,207 @@
+// The controller's measured-state handling (ControllerSettings::measured_state): the one-tick
+// prediction (an identity with the previous step's v+), the quantization cell, the contact
+// velocity projection, configuration errors naming the key, and no allocation with all of it on.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "alloc_counter.hpp"
+#include "ciid/common/config_error.hpp"
+#include "ciid/control/controller.hpp"
+#include "ciid/dynamics/algorithms.hpp"
+#include "test_paths.hpp"
+
+namespace {
+
+using namespace ciid;
+using namespace ciid::control;
+namespace fs = std::filesystem;
+
+// A shipped controller config with `measured_state` set, written to a temporary file (paths made
+// absolute so it loads from there).
+Controller with_measured_state(const std::string& name, const YAML::Node& ms, const std::string& tag) {
+  const fs::path src = test::config_path("controllers/" + name);
+  YAML::Node c = YAML::LoadFile(src.string());
+  c["robot"]["urdf"] = (src.parent_path() / c["robot"]["urdf"].as<std::string>()).string();
+  if (c["environment"] && c["environment"].IsScalar())
+    c["environment"] = (src.parent_path() / c["environment"].as<std::string>()).string();
+  c["measured_state"] = ms;
+  const fs::path out = fs::temp_directory_path() / ("ciid_measured_state_" + tag + ".yaml");
+  std::ofstream(out) << YAML::Dump(c);
+  return Controller::from_yaml(out.string());
+}
+
+State go2_on_ground(Controller& c, const Controller::Targets& t) {
+  const dynamics::Model& m = c.model();
+  State s = c.make_state();
+  s.q.tail(c.na()) = t[static_cast<std::size_t>(c.task_index("posture"))].joints_q;
+  s.q[2] = 0.3;
+  dynamics::Data d(m);
+  dynamics::forward_kinematics(m, d, s.q);
+  dynamics::update_frame_placements(m, d);
+  s.q[2] += 0.022 - d.oMf[static_cast<std::size_t>(dynamics::find_frame(m, "FL_foot"))].p.z();
+  return s;
+}
+
+// With delay_ticks 1 and the measurement as is, a step given the same state twice runs the second
+// time on that state moved one tick by the first step's own prediction: v = v+, q = q ⊕ dt v+.
+TEST(MeasuredState, OneTickPredictionIsThePreviousStepsVPlus) {
+  YAML::Node ms;
+  ms["delay_ticks"] = 1;
+  Controller c = with_measured_state("panda_free_space.yaml", ms, "delay");
+  Controller::Targets t = c.make_targets();
+  State s = c.make_state();
+  s.q.tail(c.na()) << 0.1, -0.4, 0.05, -2.1, 0.02, 1.9, 0.7;
+  s.v.tail(c.na()) << 0.2, -0.1, 0.05, 0.3, -0.2, 0.1, 0.4;
+  c.hold(s, t);
+  t[0].position.x() += 0.02;  // something to do
+  Command cmd = c.make_command();
+  ASSERT_TRUE(c.step(s, t, cmd) == StepStatus::kOk);
+  EXPECT_EQ((c.estimated().q - s.q).norm(), 0.0) << "first tick: nothing predicted yet";
+  const Eigen::VectorXd v1 = cmd.v_next;
+  Eigen::VectorXd q1(s.q.size());
+  dynamics::integrate(c.model(), s.q, v1, c.settings().dt, q1);
+  ASSERT_TRUE(c.step(s, t, cmd) == StepStatus::kOk);
+  EXPECT_LT((c.estimated().v - v1).norm(), 1e-12);
+  EXPECT_LT((c.estimated().q - q1).norm(), 1e-12);
+  EXPECT_GT((v1 - s.v).norm(), 1e-3) << "the prediction moved the state";
+  // A reset starts from the measurement again.
+  c.reset_warm_start();
+  ASSERT_TRUE(c.step(s, t, cmd) == StepStatus::kOk);
+  EXPECT_EQ((c.estimated().v - s.v).norm(), 0.0);
+}
+
+// Gain 0 with a step: the estimate is the prediction held within ±step of each reading.
+TEST(MeasuredState, EstimateStaysInTheQuantizationCell) {
+  YAML::Node ms;
+  ms["joint_position_gain"] = 0.0;
+  ms["joint_position_step"] = 1e-3;
+  ms["joint_velocity_gain"] = 0.0;
+  ms["joint_velocity_step"] = 0.01;
+  Controller c = with_measured_state("panda_free_space.yaml", ms, "cell");
+  Controller::Targets t = c.make_targets();
+  State s = c.make_state();
+  s.q.tail(c.na()) << 0.1, -0.4, 0.05, -2.1, 0.02, 1.9, 0.7;
+  c.hold(s, t);
+  Command cmd = c.make_command();
+  ASSERT_TRUE(c.step(s, t, cmd) == StepStatus::kOk);
+  // The prediction from rest under gravity compensation barely moves: inside the cell of the same
+  // reading it is kept as it is.
+  Eigen::VectorXd qp(s.q.size());
+  dynamics::integrate(c.model(), s.q, cmd.v_next, c.settings().dt, qp);
+  const Eigen::VectorXd vp = cmd.v_next;
+  ASSERT_TRUE(c.step(s, t, cmd) == StepStatus::kOk);
+  EXPECT_LT((c.estimated().q - qp).norm(), 1e-12);
+  EXPECT_LT((c.estimated().v - vp).norm(), 1e-12);
+  // A reading 5 mrad and 0.1 rad/s away: the estimate moves to the edge of its cell, no further.
+  State far = s;
+  far.q.tail(c.na()).array() += 5e-3;
+  far.v.tail(c.na()).array() -= 0.1;
+  ASSERT_TRUE(c.step(far, t, cmd) == StepStatus::kOk);
+  const Eigen::VectorXd dq = c.estimated().q.tail(c.na()) - far.q.tail(c.na());
+  const Eigen::VectorXd dv = c.estimated().v.tail(c.na()) - far.v.tail(c.na());
+  for (int j = 0; j < c.na(); ++j) {
+    EXPECT_NEAR(dq[j], -1e-3, 1e-12) << j;
+    EXPECT_NEAR(dv[j], 0.01, 1e-12) << j;
+  }
+}
+
+// The Go2 on four loaded feet, measured with a 1 cm/s downward base velocity: the projection takes
+// the feet's normal velocity out of the estimate (the ground stops them), to 1e-9.
+TEST(MeasuredState, LoadedContactsDoNotMoveAlongTheirNormal) {
+  YAML::Node ms;
+  ms["project_contacts"] = true;
+  Controller c = with_measured_state("go2_standing.yaml", ms, "project");
+  Controller::Targets t = c.make_targets();
+  State s = go2_on_ground(c, t);
+  c.hold(s, t);
+  Command cmd = c.make_command();
+  ASSERT_TRUE(c.step(s, t, cmd) == StepStatus::kOk);
+  ASSERT_EQ(cmd.num_contacts, 4);
+  for (int i = 0; i < 4; ++i) ASSERT_GT(cmd.lambda_c[3 * i + 2], 0.0) << "foot " << i << " loaded";
+  State moving = s;
+  moving.v[2] = -0.01;  // base z (body axes = world axes: level base)
+  ASSERT_TRUE(c.step(moving, t, cmd) == StepStatus::kOk);
+  const Eigen::MatrixXd& J = c.contacts().jacobian();
+  const Eigen::VectorXd& v = c.estimated().v;
+  double raw = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    raw = std::max(raw, std::abs(J.row(3 * i + 2).dot(moving.v)));
+    EXPECT_LT(std::abs(J.row(3 * i + 2).dot(v)), 1e-9) << "foot " << i;
+  }
+  EXPECT_GT(raw, 5e-3) << "the measurement had the feet moving into the ground";
+}
+
+TEST(MeasuredState, ConfigErrorsNameTheKey) {
+  const auto expect_key = [](const YAML::Node& ms, const std::string& key, const std::string& tag) {
+    try {
+      with_measured_state("panda_free_space.yaml", ms, tag);
+      ADD_FAILURE() << "no error for " << key;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
+  YAML::Node a;
+  a["delay_ticks"] = 2;
+  expect_key(a, "measured_state.delay_ticks", "e1");
+  YAML::Node b;
+  b["joint_velocity_gain"] = 1.5;
+  expect_key(b, "measured_state.joint_velocity_gain", "e2");
+  YAML::Node d;
+  d["joint_position_step"] = std::vector<double>{1e-3, 1e-3};  // 7 joints
+  expect_key(d, "measured_state.joint_position_step", "e3");
+  YAML::Node e;
+  e["joint_position_gain"] = 0.0;  // no step: the reading would be unused
+  expect_key(e, "measured_state", "e4");
+  YAML::Node f;
+  f["delay"] = 1;
+  expect_key(f, "measured_state.delay", "e5");
+}
+
+// Every part on, through closed loops with the contacts made and kept: no allocation in step.
+// The plant is the controller's own prediction, read one tick late when delay_ticks is 1. Two
+// configurations: that plant lets loaded feet move along their normal (the QPCC's gap
+// correction), which the projection (a rigid contact's model) rightly removes from the estimate.
+TEST(MeasuredState, StepWithEstimationNeverAllocates) {
+  for (const int delay : {1, 0}) {
+    YAML::Node ms;
+    ms["delay_ticks"] = delay;
+    ms["joint_position_gain"] = 0.5;
+    ms["joint_position_step"] = 2.5e-4;
+    ms["joint_velocity_gain"] = 0.3;
+    ms["joint_velocity_step"] = 0.03;
+    ms["project_contacts"] = delay == 0;
+    Controller c = with_measured_state("go2_standing.yaml", ms, "alloc" + std::to_string(delay));
+    Controller::Targets t = c.make_targets();
+    State s = go2_on_ground(c, t);
+    c.hold(s, t);
+    t[0].position.z() += 0.01;
+    qpcc::Settings qs = c.settings().solver;
+    qs.max_iter = 100;
+    c.set_solver_settings(qs);
+    Command cmd = c.make_command();
+    State x = s, measured = s;
+    Eigen::VectorXd qn = s.q;
+    int ok = 0, in_contact = 0;
+    test::AllocationScope scope;
+    Eigen::internal::set_is_malloc_allowed(false);
+    for (int tick = 0; tick < 1000; ++tick) {
+      if (delay == 0) measured = x;
+      c.step(measured, t, cmd);
+      ok += cmd.ok();
+      in_contact += cmd.num_contacts == 4;
+      if (delay == 1) measured = x;
+      x.v = cmd.v_next;
+      dynamics::integrate(c.model(), x.q, x.v, c.settings().dt, qn);
+      x.q = qn;
+    }
+    Eigen::internal::set_is_malloc_allowed(true);
+    EXPECT_EQ(scope.count(), 0u) << "delay " << delay;
+    EXPECT_GT(ok, 990) << "delay " << delay;
+    EXPECT_GT(in_contact, 990) << "delay " << delay;
+  }
+}
+
+}  // namespace
