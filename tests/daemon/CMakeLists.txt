@@ -10,7 +10,7 @@ ciid_add_test(NAME test_daemon_target_queue SOURCES target_queue_test.cpp LIBS c
 if(TARGET ciid::transport)
   ciid_add_test(NAME test_daemon_dds_io SOURCES dds_io_test.cpp LIBS ciid::daemon ciid::transport)
   ciid_add_test(NAME test_daemon_reliable_trace SOURCES reliable_trace_test.cpp LIBS ciid::daemon ciid::transport
-                ALLOC_COUNTER)
+                ALLOC_COUNTER RESOURCE_LOCK dds_pid_domain)
 endif()
 if(TARGET ciid::hw)
   # Needs vcan0: registered as one CTest entry through the CAN runner (QEMU guest on this host).

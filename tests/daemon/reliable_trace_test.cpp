@@ -31,6 +31,23 @@ namespace {
 // only intraprocess delivery makes safe.)
 const bool kIntraprocessOff = (tr::set_intraprocess_delivery(false), true);
 
+// A DDS domain of this process's own (RESOURCE_LOCK dds_pid_domain): two of these binaries at once
+// on domain 0 saw each other's participants come and go, and Fast DDS 2.9 once aborted on an
+// assertion in PDP::check_remote_participant_liveliness (1 of 16 runs, two instances at once).
+std::uint32_t test_domain() { return 40u + static_cast<std::uint32_t>(getpid() % 80); }
+tr::Participant participant(const std::string& ns) {
+  tr::ParticipantOptions po;
+  po.domain = test_domain();
+  po.ns = ns;
+  po.name = "fake-peer";
+  return tr::Participant(po);
+}
+DdsIoOptions io_options(const std::string& ns, bool lockstep) {
+  DdsIoOptions o = options(ns, lockstep);
+  o.domain = test_domain();
+  return o;
+}
+
 // The trace readers of the lockstep tools (SubscriberOptions::lossless): `ciid record` pops a
 // queue, the scenario runner's TraceFeed (cli/cmd_scenario.cpp) takes each sample in on_sample.
 tr::SubscriberOptions<msg::Trace> lossless_queue() {
@@ -78,8 +95,8 @@ TEST(DdsIo, LockstepTraceIsReliableAndSlowLosslessReadersLoseNothing) {
   // Intraprocess delivery is off in this binary (above): with it on, Fast DDS would hand each
   // sample to the readers inside write().
   const std::string ns = "ciid_reliable_trace_test_" + std::to_string(getpid());
-  tr::Participant rec = fake_participant(ns);
-  tr::Participant feed_part = fake_participant(ns);
+  tr::Participant rec = participant(ns);
+  tr::Participant feed_part = participant(ns);
   constexpr int kTicks = 4000;  // more than history (1024) + ring (256) + the reader's 1024
   std::atomic<int> got{0};
   std::atomic<bool> in_order{true};
@@ -118,7 +135,7 @@ TEST(DdsIo, LockstepTraceIsReliableAndSlowLosslessReadersLoseNothing) {
   tr::SubscriberOptions<msg::MotorCommand> co;
   co.topic = kLockCommand;
   tr::Subscriber<msg::MotorCommand> cmd_sub(rec, co);
-  DdsIoOptions o = options(ns, true);
+  DdsIoOptions o = io_options(ns, true);
   o.trace_block_ns = 1'000'000'000;  // the daemon's default (lockstep.timeout_ms)
   DdsIo io(o);
   ASSERT_TRUE(io.wait_for_peers(2, std::chrono::milliseconds(10'000)));
@@ -190,7 +207,7 @@ TEST(DdsIo, LockstepTraceIsReliableAndSlowLosslessReadersLoseNothing) {
 // callback sleeps 5 ms per sample loses samples while the loop's trace calls never wait.
 TEST(DdsIo, RealTimeTraceStaysBestEffortAndASlowReaderNeverHoldsTheLoop) {
   const std::string ns = "ciid_rt_trace_test_" + std::to_string(getpid());
-  tr::Participant rec = fake_participant(ns);
+  tr::Participant rec = participant(ns);
   tr::Subscriber<msg::Trace> lossless(rec, lossless_queue());
   std::atomic<int> got{0};
   tr::SubscriberOptions<msg::Trace> so;
@@ -201,7 +218,7 @@ TEST(DdsIo, RealTimeTraceStaysBestEffortAndASlowReaderNeverHoldsTheLoop) {
   tr::Subscriber<msg::Trace> slow(rec, so);
   tr::Publisher<msg::RobotState> state_pub(rec);
   tr::Subscriber<msg::MotorCommand> cmd_sub(rec);
-  DdsIo io(options(ns, false));
+  DdsIo io(io_options(ns, false));
   ASSERT_TRUE(io.wait_for_peers(1, std::chrono::milliseconds(10'000)));
   ASSERT_TRUE(slow.wait_for_matched(1, 10s));
   ASSERT_TRUE(eventually([&] { return lossless.counters().incompatible > 0; }, 10s))
