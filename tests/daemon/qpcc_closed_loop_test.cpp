@@ -15,6 +15,7 @@
 #include "ciid/daemon/qpcc_controller.hpp"
 #include "ciid/dynamics/algorithms.hpp"
 #include "ciid/sim/scene.hpp"
+#include "go2_standing.hpp"
 #include "test_paths.hpp"
 
 using namespace ciid;
@@ -100,13 +101,8 @@ struct Rig {
     const control::Controller& c = ctrl->controller();
     const dynamics::Model& m = c.model();
     const auto& t = ctrl->targets();
-    Eigen::VectorXd q = dynamics::neutral_configuration(m);
-    q.tail(c.na()) = t[static_cast<std::size_t>(c.task_index("posture"))].joints_q;
-    dynamics::Data d(m);
-    dynamics::forward_kinematics(m, d, q);
-    dynamics::update_frame_placements(m, d);
-    const double foot_z = d.oMf[static_cast<std::size_t>(dynamics::find_frame(m, "FL_foot"))].p.z();
-    const double z0 = 0.022 - foot_z;
+    const double z0 =
+        test::go2_standing_height(m, t[static_cast<std::size_t>(c.task_index("posture"))].joints_q);
     z_target = t[static_cast<std::size_t>(c.task_index("base"))].position.z();
     std::vector<std::string> ov = {"control.mode=zero",
                                    "robot.initial.position=[0, 0, " + std::to_string(z0) + "]"};

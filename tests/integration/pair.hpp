@@ -11,6 +11,7 @@
 #include "ciid/daemon/config.hpp"
 #include "ciid/daemon/qpcc_controller.hpp"
 #include "ciid/dynamics/algorithms.hpp"
+#include "go2_standing.hpp"
 #include "process.hpp"
 #include "test_paths.hpp"
 
@@ -28,12 +29,7 @@ inline double standing_height(
   const auto ctrl = ciid::daemon::QpccController::from_config(cfg);
   const ciid::control::Controller& c = ctrl->controller();
   const ciid::dynamics::Model& m = c.model();
-  Eigen::VectorXd q = ciid::dynamics::neutral_configuration(m);
-  q.tail(c.na()) = ctrl->targets()[static_cast<std::size_t>(c.task_index("posture"))].joints_q;
-  ciid::dynamics::Data d(m);
-  ciid::dynamics::forward_kinematics(m, d, q);
-  ciid::dynamics::update_frame_placements(m, d);
-  return 0.022 - d.oMf[static_cast<std::size_t>(ciid::dynamics::find_frame(m, "FL_foot"))].p.z();
+  return go2_standing_height(m, ctrl->targets()[static_cast<std::size_t>(c.task_index("posture"))].joints_q);
 }
 
 struct Pair {

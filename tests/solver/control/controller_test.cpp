@@ -12,6 +12,7 @@
 #include "ciid/common/config_error.hpp"
 #include "ciid/dynamics/algorithms.hpp"
 #include "ciid/forward/contact_solver.hpp"
+#include "go2_standing.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -24,17 +25,12 @@ constexpr double kG = 9.81;
 std::string cfg(const std::string& name) { return test::config_path("controllers/" + name).string(); }
 
 // Go2 at the posture target of its config with the feet resting on z = 0 (gap 0), base level.
-State go2_on_ground(Controller& c, const Controller::Targets& t, double base_z_guess = 0.3) {
+State go2_on_ground(Controller& c, const Controller::Targets& t) {
   const dynamics::Model& m = c.model();
   State s = c.make_state();
   const int post = c.task_index("posture");
   s.q.tail(c.na()) = t[static_cast<std::size_t>(post)].joints_q;
-  s.q.head<3>() = Eigen::Vector3d(0, 0, base_z_guess);
-  dynamics::Data d(m);
-  dynamics::forward_kinematics(m, d, s.q);
-  dynamics::update_frame_placements(m, d);
-  const double foot_z = d.oMf[static_cast<std::size_t>(dynamics::find_frame(m, "FL_foot"))].p.z();
-  s.q[2] += 0.022 - foot_z;  // foot sphere r = 0.022 tangent to the ground
+  s.q.head<3>() = Eigen::Vector3d(0, 0, test::go2_standing_height(m, s.q.tail(c.na())));
   return s;
 }
 
@@ -79,7 +75,7 @@ TEST(Controller, Go2JumpTargetBreaksContact) {
     if (name.find("calf") != std::string::npos) jq[j] = -0.83776;
     if (name.find("thigh") != std::string::npos) jq[j] = 0.41888;
   }
-  State s = go2_on_ground(c, t, 0.4);
+  State s = go2_on_ground(c, t);
   s.v[2] = 0.4;  // base-axes linear velocity, base level: world z
   const int base = c.task_index("base");
   const Eigen::Vector3d target_pos = t[static_cast<std::size_t>(base)].position;
@@ -119,7 +115,7 @@ TEST(Controller, Go2JumpIsSolved) {
     if (name.find("calf") != std::string::npos) jq[j] = -0.83776;
     if (name.find("thigh") != std::string::npos) jq[j] = 0.41888;
   }
-  State s = go2_on_ground(c, t, 0.4);
+  State s = go2_on_ground(c, t);
   s.v[2] = 0.4;
   Command cmd = c.make_command();
   EXPECT_EQ(c.step(s, t, cmd), StepStatus::kOk) << qpcc::to_string(cmd.diagnostics.solver_status);

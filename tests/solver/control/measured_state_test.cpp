@@ -11,6 +11,7 @@
 #include "ciid/common/config_error.hpp"
 #include "ciid/control/controller.hpp"
 #include "ciid/dynamics/algorithms.hpp"
+#include "go2_standing.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -37,11 +38,7 @@ State go2_on_ground(Controller& c, const Controller::Targets& t) {
   const dynamics::Model& m = c.model();
   State s = c.make_state();
   s.q.tail(c.na()) = t[static_cast<std::size_t>(c.task_index("posture"))].joints_q;
-  s.q[2] = 0.3;
-  dynamics::Data d(m);
-  dynamics::forward_kinematics(m, d, s.q);
-  dynamics::update_frame_placements(m, d);
-  s.q[2] += 0.022 - d.oMf[static_cast<std::size_t>(dynamics::find_frame(m, "FL_foot"))].p.z();
+  s.q[2] = test::go2_standing_height(m, s.q.tail(c.na()));
   return s;
 }
 
