@@ -442,8 +442,8 @@ TEST(CanPathScenario, MeasureVariants) {
 // the scenario's controller.can_set (the estimate held in each position reading's cell, loaded
 // feet without normal velocity) every bound is met; the same run taking the readings as they are
 // lands on fewer than four feet (measured: none resting at the end).
-// Disabled: it passed with the solver of 7393b3b; after the qpcc mode-profile change of 8f94e61's
-// branch (a clipped breaking contact penalised as on its constraint) the can_set run re-makes 3 of
+// Disabled: it passed with the solver of 7393b3b; after the qpcc mode-profile change of 3736e34
+// (a clipped breaking contact penalised as on its constraint) the can_set run re-makes 3 of
 // 4 contacts (landing orientation 0.131 rad, within its bound), with or without bcl_restart_ratio.
 // The estimate's margin is that thin; the jump over CAN stays open (#9).
 TEST(CanPathScenario, DISABLED_Go2JumpWithinBoundsOnTheQuantizedOneTickOldState) {
