@@ -9,6 +9,16 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
+# Full DWARF (-g) made a build 4.9 GB, 98% of it debug info copied into every test binary, and
+# filled CI's disk; line tables (-g1) keep backtraces and file:line in gdb at a fraction of that.
+set(CIID_DEBUG_INFO lines CACHE STRING "Debug info of RelWithDebInfo/Debug builds: lines (-g1) or full (-g)")
+set_property(CACHE CIID_DEBUG_INFO PROPERTY STRINGS lines full)
+if(CIID_DEBUG_INFO STREQUAL "lines")
+  add_compile_options($<$<CONFIG:RelWithDebInfo,Debug>:-g1>)
+elseif(NOT CIID_DEBUG_INFO STREQUAL "full")
+  message(FATAL_ERROR "CIID_DEBUG_INFO must be lines or full, not '${CIID_DEBUG_INFO}'")
+endif()
+
 option(CIID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CIID_EIGEN_MALLOC_CHECK "Compile Eigen with EIGEN_RUNTIME_NO_MALLOC so RT code can forbid allocation" ON)
 option(CIID_BUILD_TESTS "Build the test suite" ON)
