@@ -25,6 +25,23 @@ environment:
 controller:
   file: ../controllers/panda_sanding.yaml
   set: {}             # dotted keys of the controller config to override
+  # Over CAN (`--can`) the joint state is the MIT replies' (configs/hw/panda_vcan_buses.yaml),
+  # one tick old: 16-bit position over ±12.5 rad (3.815e-4 rad a step on every joint, 0.1-0.2 mm
+  # at the pad), 12-bit velocity over ±8 rad/s (AK80-64, 3.907e-3 rad/s) and ±65 rad/s (Mini
+  # Cheetah, 3.175e-2 rad/s; at rest the wrist reads -0.0159, half a step). Taken as is, the
+  # one-tick contact row turns the position step into hundreds of newtons (in contact 0.4% of the
+  # ticks). Here: the pad's gaps estimated within the readings' quantization band
+  # (gap_observer), closed at 0.3 a tick (gap_stabilization), the joint velocities held within
+  # one step of each reading around the controller's prediction, loaded spheres without normal
+  # velocity (docs/controller.md, "Contact gaps", with the figures measured).
+  can_set:
+    contact.gap_stabilization: 0.3
+    contact.gap_observer: true
+    measured_state:
+      joint_position_step: [3.815e-4, 3.815e-4, 3.815e-4, 3.815e-4, 3.815e-4, 3.815e-4, 3.815e-4]
+      joint_velocity_gain: 0.0
+      joint_velocity_step: [3.907e-3, 3.907e-3, 3.907e-3, 3.907e-3, 3.175e-2, 3.175e-2, 3.175e-2]
+      project_contacts: true
 
 scene:                 # ciid-sim scene (docs/scenes.md); environment and initial state filled in
   robot:

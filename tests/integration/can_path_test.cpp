@@ -459,3 +459,31 @@ TEST(CanPathScenario, DISABLED_Go2JumpWithinBoundsOnTheQuantizedOneTickOldState)
   EXPECT_LT(raw.summary["metrics"]["contacts_remade"]["value"].get<double>(), 4)
       << "the case the estimate fixes";
 }
+
+// The sanding on the CAN path (MIT quantization and replies one tick old, as over vcan): with the
+// scenario's controller.can_set (the pad's gaps estimated within the readings' quantization band,
+// gap_stabilization 0.3, joint velocities held in their cells, loaded spheres without normal
+// velocity) every bound is met, nominal and with a 30 N force target; the readings as they are
+// keep the pad on the table on a few ticks only (measured 0.4%: the one-tick gap closure turns
+// the 0.1-0.2 mm position step at the pad into hundreds of newtons).
+// Not robust yet (measured, docs/scenarios.md): force=10 N, mu=0.6, mu=0.3, table_height=0.25
+// and speed=0.03 each miss a bound with the same can_set (a 0.1-0.6 kN force spike, or the pad
+// held at the friction cone's edge in a stick piece and never sliding).
+TEST(CanPathScenario, FrankaSandingWithinBoundsOnTheQuantizedOneTickOldState) {
+  const Variant can{true, true, true};
+  for (const std::vector<std::string>& sets :
+       {std::vector<std::string>{}, std::vector<std::string>{"force=30"}}) {
+    const ScenarioRun fixed = run_scenario("franka_sanding", sets, can, true);
+    report_scenario(sets.empty() ? "franka_sanding (can_set)" : "franka_sanding (can_set, force=30)", can,
+                    fixed.summary);
+    for (const auto& [name, m] : fixed.summary["metrics"].items())
+      EXPECT_TRUE(!m["ok"].is_boolean() || m["ok"].get<bool>()) << name << ": " << m.dump();
+    EXPECT_TRUE(fixed.summary["passed"].get<bool>());
+    EXPECT_GE(fixed.summary["metrics"]["in_contact_fraction"]["value"].get<double>(), 0.99);
+  }
+  const ScenarioRun raw = run_scenario("franka_sanding", {}, can, false);
+  report_scenario("franka_sanding (readings as they are)", can, raw.summary);
+  EXPECT_LT(raw.summary["metrics"]["in_contact_fraction"]["value"].get<double>(), 0.1)
+      << "the case the estimate fixes";
+  EXPECT_GT(raw.summary["metrics"]["force_rms"]["value"].get<double>(), 50.0);
+}

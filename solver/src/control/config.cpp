@@ -250,7 +250,7 @@ Controller Controller::from_yaml(const std::string& file) {
   contact::ContactSettings csett;
   std::vector<std::string> links;
   if (const YAML::Node c = root["contact"]) {
-    check_keys(c, file, "contact", {"links", "margin", "max_contacts"});
+    check_keys(c, file, "contact", {"links", "margin", "max_contacts", "gap_stabilization", "gap_observer"});
     const YAML::Node l = require(c, file, "contact", "links");
     if (!l.IsSequence()) throw ConfigError(file, "contact.links", "expected a list of link names");
     for (std::size_t i = 0; i < l.size(); ++i)
@@ -260,6 +260,9 @@ Controller Controller::from_yaml(const std::string& file) {
     if (c["max_contacts"]) csett.max_contacts = read_int(c["max_contacts"], file, "contact.max_contacts");
     if (csett.max_contacts < 1 || csett.max_contacts > 256)
       throw ConfigError(file, "contact.max_contacts", "must be in 1..256");
+    // ControllerSettings::gap_stabilization (the constructor checks the range and names the key).
+    cs.gap_stabilization = read_double(c, file, "contact", "gap_stabilization", cs.gap_stabilization);
+    if (c["gap_observer"]) cs.gap_observer = read_bool(c["gap_observer"], file, "contact.gap_observer");
   } else {
     csett.max_contacts = 1;  // the solver needs at least one (empty) slot
   }

@@ -118,6 +118,8 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
   ws_y_ = Eigen::VectorXd::Zero(na_ + n3);
   ws_shat_ = Eigen::VectorXd::Zero(n3);
   ws_ys_ = Eigen::VectorXd::Zero(n3);
+  if (!(settings_.gap_stabilization > 0.0 && settings_.gap_stabilization <= 1.0))
+    throw ConfigError(source, "contact.gap_stabilization", "must be in (0, 1]");
   const MeasuredStateSettings& ms = settings_.measured_state;
   if (ms.delay_ticks < 0 || ms.delay_ticks > 1)
     throw ConfigError(source, "measured_state.delay_ticks", "must be 0 or 1");
@@ -133,6 +135,10 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
       (ms.joint_velocity_gain == 0.0 && ms.joint_velocity_step.size() == 0))
     throw ConfigError(source, "measured_state",
                       "a gain of 0 needs the joint's step (else the measurement is unused)");
+  if (settings_.gap_observer && ms.joint_position_step.size() != na_)
+    throw ConfigError(source, "contact.gap_observer",
+                      "needs measured_state.joint_position_step (the readings' resolution)");
+  gap_ = gap_pred_ = Eigen::VectorXd::Zero(nc_);
   loaded_.assign(static_cast<std::size_t>(nc_), 0);
   stuck_.assign(static_cast<std::size_t>(nc_), 0);
   proj_J_ = Eigen::MatrixXd::Zero(n3, nv_);
@@ -184,6 +190,25 @@ void Controller::reset_warm_start() noexcept {
   solver_.reset_warm_start();
   prev_count_ = 0;
   have_est_ = false;
+  have_gap_pred_ = false;
+}
+
+void Controller::estimate_gaps() noexcept {
+  // Before remap_warm_start: prev_ids_ / gap_pred_ are still last tick's.
+  const int nact = contacts_.size();
+  const int ov = model_->joint_v_offset();
+  const Eigen::VectorXd& step = settings_.measured_state.joint_position_step;
+  for (int i = 0; i < nact; ++i) {
+    const double measured = contacts_[i].gap;
+    gap_[i] = measured;
+    if (!settings_.gap_observer || !have_gap_pred_) continue;
+    int src = -1;
+    for (int k = 0; k < prev_count_; ++k)
+      if (prev_ids_[static_cast<std::size_t>(k)] == contacts_[i].id) src = k;
+    if (src < 0) continue;
+    const double c = contacts_.jacobian().row(3 * i + 2).segment(ov, na_).cwiseAbs().dot(step);
+    gap_[i] = std::clamp(gap_pred_[src], measured - c, measured + c);
+  }
 }
 
 const State& Controller::estimate(const State& m) noexcept {
@@ -512,6 +537,7 @@ StepStatus Controller::step(const State& measured, const Targets& targets, Comma
   const State* sp = &measured;
   auto fail = [&](StepStatus st) noexcept {
     have_est_ = false;  // the torques were not applied as predicted
+    have_gap_pred_ = false;
     out.tau.setZero();
     if (sp->v.size() == nv_ && out.v_next.size() == nv_)
       out.v_next = sp->v;
@@ -569,6 +595,7 @@ StepStatus Controller::step(const State& measured, const Targets& targets, Comma
   const int nact = contacts_.size();
   diag.contacts = nact;
   diag.contacts_dropped = contacts_.dropped;
+  estimate_gaps();
   diag.t_collision_us = us_since(t0);
 
   // ---- assembly ----
@@ -617,7 +644,7 @@ StepStatus Controller::step(const State& measured, const Targets& targets, Comma
   P.g.head(3 * nact).noalias() = contacts_.jacobian().topRows(3 * nact) * vfr_;
   for (int i = 0; i < nc_; ++i) {
     if (i < nact) {
-      P.g[3 * i + 2] += contacts_[i].gap / dt;
+      P.g[3 * i + 2] += settings_.gap_stabilization * gap_[i] / dt;
       P.mu[i] = contacts_[i].mu;
     } else {
       // Empty slot: no coupling and a separating velocity, so its only solution is lambda = 0.
@@ -672,7 +699,9 @@ StepStatus Controller::step(const State& measured, const Targets& targets, Comma
     const auto si = static_cast<std::size_t>(i);
     loaded_[si] = i < nact && res.modes[si] != qpcc::Mode::Break && res.lambda_c[3 * i + 2] > 0.0;
     stuck_[si] = loaded_[si] && res.modes[si] == qpcc::Mode::Stick;
+    if (i < nact) gap_pred_[i] = gap_[i] + dt * contacts_.jacobian().row(3 * i + 2).dot(out.v_next);
   }
+  have_gap_pred_ = settings_.gap_observer;
   diag.status = st == qpcc::Status::Solved ? StepStatus::kOk : StepStatus::kNotConverged;
   diag.t_total_us = us_since(t_start);
   return diag.status;

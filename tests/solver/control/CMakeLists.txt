@@ -1,2 +1,3 @@
 ciid_add_test(NAME test_controller SOURCES controller_test.cpp LIBS ciid::solver ALLOC_COUNTER)
 ciid_add_test(NAME test_controller_measured_state SOURCES measured_state_test.cpp LIBS ciid::solver ALLOC_COUNTER)
+ciid_add_test(NAME test_controller_gap_stabilization SOURCES gap_stabilization_test.cpp LIBS ciid::solver ALLOC_COUNTER)

@@ -83,6 +83,21 @@ struct ControllerSettings {
   bool regularize_to_equilibrium = false;
   bool joint_limits = true;
   double joint_limit_weight = 1e4;
+  // β ∈ (0, 1]: gap stabilization of the contact rows (Baumgarte / ERP), σ_N = J_n v⁺ + β·gap/Δt:
+  // a loaded contact closes β of its gap per tick. 1 is the paper's row (the gap closed in one
+  // tick). A gap error e (e.g. the MIT position step, 0.1-0.2 mm at the Panda's pad) then asks
+  // for a normal velocity β·e/Δt instead of e/Δt, i.e. ≈ m·β·e/Δt² of force instead of m·e/Δt².
+  // Applies to gaps and penetrations alike (the measurement error has either sign); a smaller β
+  // also makes the controller predict a load slightly before the touch (within Δt·|v_n|/β).
+  double gap_stabilization = 1.0;
+  // The gaps in the contact rows: false takes each contact's measured gap (the paper). true keeps
+  // an estimate per contact (matched by id): last tick's estimate moved by its predicted normal
+  // velocity, ĝ + Δt·J_n v⁺, held within ±c of the measured gap, c = Σ_j |J_n,j|·step_j the
+  // largest gap error the joint readings' quantization (measured_state.joint_position_step, needed)
+  // can make. A quantized reading only says the gap lies in that band; inside it the prediction,
+  // which is consistent with the contact (a loaded contact's gap goes to (1 − β)·ĝ), is the
+  // better guess. New contacts, the first tick and ticks after a reset or failure: the measured gap.
+  bool gap_observer = false;
   MeasuredStateSettings measured_state{};
   // QPCC settings: qpcc's defaults, polish included (exact optimum of the identified mode piece;
   // a warm Go2 tick then needs no ALM iteration). The controller configs are tuned for it
@@ -180,6 +195,7 @@ class Controller {
   bool limit_rows(const State& s) noexcept;
   const State& estimate(const State& measured) noexcept;
   void project_contact_velocity() noexcept;
+  void estimate_gaps() noexcept;
 
   std::shared_ptr<const dynamics::Model> model_;
   std::unique_ptr<dynamics::Data> data_;
@@ -213,6 +229,10 @@ class Controller {
   std::vector<std::uint8_t> stuck_;           //   ... and predicted it to stick
   Eigen::MatrixXd proj_J_, proj_Y_, proj_G_;  // contact projection scratch (3nc x nv, nv x 3nc, 3nc²)
   Eigen::VectorXd proj_r_;
+  // Contact gaps used in the rows (by this tick's slot) and their one-tick prediction (by slot of
+  // prev_ids_, for the next tick's gap_observer).
+  Eigen::VectorXd gap_, gap_pred_;
+  bool have_gap_pred_ = false;
 };
 
 }  // namespace ciid::control
