@@ -1,10 +1,13 @@
 // ciidd: the 1 kHz control daemon. `ciidd --config FILE.yaml [--set key=value ...] [--check]`.
 // Exit codes: 0 clean (including a completed SIGTERM shutdown), 1 run-time failure, 2 bad
 // configuration or arguments.
+#include <unistd.h>
 #include <CLI/CLI.hpp>
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
+#include <exception>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -31,6 +34,49 @@ namespace {
 
 // Lockstep start: how long the matched trace readers get to match the daemon's writer in turn.
 constexpr std::chrono::milliseconds kTraceReaderSettle{1000};
+
+// After the final status the motors are off and everything is reported; what is left is tearing
+// down the DDS entities, where Fast DDS 2.9 has two known failures, both guarded here:
+// - a reliable writer deleted with unacknowledged samples can hang for good (docs/daemon.md):
+//   past kTeardownTimeout the process exits without finishing (with the exit code it had), rather
+//   than wait for systemd's stop timeout (15 s) to kill it;
+// - within about a second of a peer's SIGKILL, deleting the participant may lock a shared-memory
+//   port mutex the dead peer held: Fast DDS builds boost::interprocess with a 1 s lock timeout,
+//   which throws "Interprocess mutex timeout ... owner died" where nothing catches it (seen as an
+//   abort, rc 134; a crash in SharedMemTransport::delete_input_channel in the transport tests,
+//   tests/transport/peer_process.hpp), i.e. std::terminate. The handler names the exception and
+//   exits with the exit code instead of aborting.
+// Either leaves Fast DDS's files in /dev/shm, which the next start recovers from.
+constexpr std::chrono::seconds kTeardownTimeout{5};
+int g_teardown_exit_code = 0;
+
+void write_stderr(const char* s) noexcept {
+  [[maybe_unused]] const auto n = ::write(STDERR_FILENO, s, std::strlen(s));
+}
+
+[[noreturn]] void teardown_terminate() noexcept {
+  write_stderr("ciidd: Fast DDS failed during teardown (motors already off): ");
+  try {
+    if (const std::exception_ptr e = std::current_exception()) std::rethrow_exception(e);
+    write_stderr("std::terminate without an exception");
+  } catch (const std::exception& e) {
+    write_stderr(e.what());
+  } catch (...) {
+    write_stderr("unknown exception");
+  }
+  write_stderr("\n");
+  ::_exit(g_teardown_exit_code);
+}
+
+void guard_teardown(int exit_code) {
+  g_teardown_exit_code = exit_code;
+  std::set_terminate(teardown_terminate);
+  std::thread([exit_code] {
+    std::this_thread::sleep_for(kTeardownTimeout);
+    write_stderr("ciidd: DDS teardown did not finish within 5 s: exiting without it\n");
+    ::_exit(exit_code);
+  }).detach();
+}
 
 std::string status_line(const DaemonCore& core, const LoopRunner& loop) {
   const CoreDiagnostics d = core.diagnostics();
@@ -217,6 +263,7 @@ int run(const DaemonConfig& cfg) {
               << " published, " << t.dropped << " dropped";
     if (t.reliable) std::cerr << ", " << t.loop_waits << " ticks waited for a slow reader";
     std::cerr << "\n";
+    guard_teardown(exit_code);
   }
 #endif
   return exit_code;

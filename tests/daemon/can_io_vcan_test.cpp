@@ -1,6 +1,7 @@
 // io.mode can on vcan0 against ciid::hw's emulated MIT drivers (serviced by their own thread, as
 // ciid-sim does): state flows while configured, activate enables the drivers and the joint_hold
-// command reaches them, a silenced driver faults the daemon and the drivers end disabled.
+// command reaches them, a silenced driver faults the daemon, the others get the fault command
+// (zero feed-forward torque, joint damping only: tau = -damping_kd * v) and end disabled.
 // Runs where vcan0 exists (the QEMU guest, through scripts/run-can-tests.sh).
 #include <gtest/gtest.h>
 
@@ -21,9 +22,9 @@ const char* kConfig = R"(
 io: {mode: can, reply_timeout_us: 600}
 robot: {model: CMakeLists.txt}
 motors:
-  - {joint: j1, bus: vcan0, can_id: 1, gear_ratio: 2.0, limits: {q: [-2, 2]}}
-  - {joint: j2, bus: vcan0, can_id: 2, direction: -1, limits: {q: [-2, 2]}}
-  - {joint: j3, bus: vcan0, can_id: 3, limits: {q: [-2, 2]}}
+  - {joint: j1, bus: vcan0, can_id: 1, gear_ratio: 2.0, limits: {q: [-2, 2]}, damping_kd: 3.0}
+  - {joint: j2, bus: vcan0, can_id: 2, direction: -1, limits: {q: [-2, 2]}, damping_kd: 3.0}
+  - {joint: j3, bus: vcan0, can_id: 3, limits: {q: [-2, 2]}, damping_kd: 3.0}
 safety: {motor_silent_ticks: 8, damping_time_s: 0.05}
 shutdown: {timeout_s: 1}
 )";
@@ -36,9 +37,14 @@ TEST(CanIoVcan, DrivesEmulatedMitMotors) {
   const ciid::hw::HwConfig hwc = hw_config(cfg);
   ciid::hw::EmulatedRobot robot(hwc);
   ASSERT_EQ(robot.motor_count(), 3u);
+  // ciid::hw latches its own fault only after the daemon's whole motor_silent reaction.
+  EXPECT_EQ(hwc.fault_after_misses, 2 * 8 + 50);
+  // Each joint moving at a constant velocity (no physics here): the drivers' torque shows the
+  // damping term of whatever command they hold.
   const double q0[3] = {0.3, -0.4, 0.5};
+  const double v0[3] = {0.5, -0.8, 0.3};
   for (std::size_t i = 0; i < 3; ++i)
-    robot.motor(robot.index_of(cfg.motors[i].joint)).set_joint_state(q0[i], 0.0);
+    robot.motor(robot.index_of(cfg.motors[i].joint)).set_joint_state(q0[i], v0[i]);
   std::atomic<bool> run{true};
   std::thread sim([&] {
     while (run) {
@@ -73,8 +79,9 @@ TEST(CanIoVcan, DrivesEmulatedMitMotors) {
     // joint_hold: kp 20 N·m/rad at the joint; the motor sees kp / g² (g = 2 for j1).
     const double g = cfg.motors[i].gear_ratio;
     EXPECT_NEAR(m.last_command().kp, 20.0 / (g * g), 0.2) << i;
-    // Holding the captured posture: no torque (within quantization).
-    EXPECT_NEAR(m.joint_torque(ciid::hw::monotonic_ns()), 0.0, 0.2) << i;
+    // Holding the captured posture (the joint has not moved): only the damping term, kd = 1,
+    // within the MIT encoding's quantization (positions, v_des = 0 and tau = 0 are not exact).
+    EXPECT_NEAR(m.joint_torque(ciid::hw::monotonic_ns()), -1.0 * v0[i], 0.06) << i;
   }
 
   robot.motor(1).set_silenced(true);
@@ -86,6 +93,23 @@ TEST(CanIoVcan, DrivesEmulatedMitMotors) {
   EXPECT_EQ(core.mode(), Mode::kFault);
   EXPECT_TRUE(core.diagnostics().cause.has(FaultKind::kMotorSilent));
   EXPECT_LE(ticks, 8 + 1);
+  // Damping (50 ticks): the two motors that still answer stay enabled and get the fault command,
+  // zero feed-forward and zero stiffness with joint damping: tau = -3 * v (joint side), within
+  // quantization. (While ciid::hw latched its own fault at the daemon's threshold, they got zero
+  // torque instead.)
+  for (int i = 0; i < 10; ++i) tick();
+  ASSERT_TRUE(core.diagnostics().motors_enabled) << "damping ended early";
+  for (const std::size_t i : {std::size_t{0}, std::size_t{2}}) {
+    const auto& m = robot.motor(robot.index_of(cfg.motors[i].joint));
+    const double g = cfg.motors[i].gear_ratio;
+    EXPECT_TRUE(m.enabled()) << i;
+    EXPECT_EQ(m.last_command().kp, 0.0) << i;
+    EXPECT_NEAR(m.last_command().kd, 3.0 / (g * g), 2e-3) << i;
+    EXPECT_NEAR(m.last_command().t, 0.0, 0.01) << i;
+    // Quantization: v_des = 0 encodes as ±0.016 rad/s (times kd up to 3), tau = 0 as ±0.0044.
+    EXPECT_NEAR(m.joint_torque(ciid::hw::monotonic_ns()), -3.0 * v0[i], 0.08) << i;
+  }
+  EXPECT_EQ(io.motors().lifecycle(), ciid::hw::Lifecycle::active);
   for (int i = 0; i < 100; ++i) tick();
   EXPECT_FALSE(core.diagnostics().motors_enabled);
   EXPECT_FALSE(robot.motor(0).enabled());

@@ -5,6 +5,9 @@
 #include <fstream>
 
 #include "ciid/common/config_error.hpp"
+#if CIID_DAEMON_HAVE_CAN
+#include "ciid/daemon/can_io.hpp"
+#endif
 #include "ciid/daemon/qpcc_controller.hpp"
 #include "test_paths.hpp"
 
@@ -171,6 +174,17 @@ TEST(DaemonConfig, CanModeNeedsBusAndUniqueIds) {
   expect_error(r, "motors.1.can_id", "0x7FF");
   apply_override(r, "motors.1.can_id=2");
   EXPECT_NO_THROW(parse_config(r, "robot.yaml"));
+#if CIID_DAEMON_HAVE_CAN
+  // ciid::hw's own silent-motor latch (zero torque to every motor) waits out the daemon's whole
+  // motor_silent reaction (detection, then damping), so the damping reaches the motors
+  // (tests/daemon/can_io_vcan_test.cpp shows it on vcan).
+  apply_override(r, "safety.motor_silent_ticks=10");
+  apply_override(r, "safety.damping_time_s=2");
+  const DaemonConfig c = parse_config(r, "robot.yaml");
+  const int after = hw_config(c).fault_after_misses;
+  EXPECT_GT(after, 10 + 2000);
+  EXPECT_EQ(after, hw_fault_after_misses(c));
+#endif
 }
 
 TEST(DaemonConfig, ErrorsCarryTheLineNumber) {

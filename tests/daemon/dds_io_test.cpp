@@ -25,6 +25,14 @@ using namespace ciid::test;
 
 namespace {
 
+// Several participants in this process (the daemon's and the fake peers'): intraprocess delivery
+// off before any exists, so samples go over shared memory as between ciidd and ciid-sim, and
+// Fast DDS 2.9's liveliness deadlock between two participants' event threads cannot happen
+// (transport::set_intraprocess_delivery). Over shared memory a sample written when only the
+// writer's side had matched was lost (5 of 10 whole-binary runs lost one): every single-sample
+// write below first waits until both sides matched (DdsIo::matched() for the daemon's side).
+const bool kIntraprocessOff = (tr::set_intraprocess_delivery(false), true);
+
 msg::ModeRequest request(std::uint32_t mode, std::uint64_t stamp) {
   msg::ModeRequest r{};
   r.header().stamp_ns(stamp);
@@ -67,6 +75,12 @@ TEST(DdsIo, ActivatesOverDdsCommandsTheRobotAndFaultsWhenStateStops) {
   ASSERT_TRUE(state_pub.wait_for_matched(1, 10s));
   ASSERT_TRUE(cmd_sub.wait_for_matched(1, 10s));
   ASSERT_TRUE(mode_pub.wait_for_matched(1, 10s));
+  ASSERT_TRUE(eventually(
+      [&] {
+        const DdsMatched m = io.matched();
+        return m.state == 1 && m.command == 1 && m.mode == 1;
+      },
+      10s));
   loop.start();
 
   std::atomic<bool> publishing{true}, inject_nan{false};
@@ -220,6 +234,7 @@ TEST(DdsIo, TargetsArriveConvertedAndInvalidOnesAreCounted) {
   tr::Publisher<msg::TaskTargets> pub(cli);
   DdsIo io(options(ns, false));
   ASSERT_TRUE(pub.wait_for_matched(1, 10s));
+  ASSERT_TRUE(eventually([&] { return io.matched().targets == 1; }, 10s));
   TargetsInput in;
   EXPECT_FALSE(io.poll_targets(in));
   msg::TaskTargets t{};
@@ -465,6 +480,7 @@ TEST(DdsIo, ScheduledTargetsAreHeldUntilTheirTickAndAFullQueueDrops) {
   DdsIo io(o);
   ASSERT_TRUE(sched.wait_for_matched(1, 10s));
   ASSERT_TRUE(latched.wait_for_matched(1, 10s));
+  ASSERT_TRUE(eventually([&] { return io.matched().schedule == 1 && io.matched().targets == 1; }, 10s));
   RobotState s;
   s.resize(kN);
   TargetsInput in;
@@ -533,6 +549,7 @@ TEST(DdsIo, LockstepWaitsForTheScheduledTargetsOfEachTick) {
   DdsIo io(o);
   ASSERT_TRUE(state_pub.wait_for_matched(1, 10s));
   ASSERT_TRUE(sched.wait_for_matched(1, 10s));
+  ASSERT_TRUE(eventually([&] { return io.matched().state == 1 && io.matched().schedule == 1; }, 10s));
   std::atomic<bool> stop{false};
   RobotState s;
   s.resize(kN);
@@ -587,6 +604,7 @@ TEST(DdsIo, TraceCarriesTheSimulatorsMeasuredContacts) {
   DdsIo io(options(ns, false));
   ASSERT_TRUE(state_pub.wait_for_matched(1, 10s));
   ASSERT_TRUE(trace_sub.wait_for_matched(1, 10s));
+  ASSERT_TRUE(eventually([&] { return io.matched().state == 1 && io.matched().trace == 1; }, 10s));
   msg::RobotState st = robot_state(7, 0.1);
   st.n_measured_contacts(2);
   st.measured_force()[0] = {1.0, 2.0, 30.0};

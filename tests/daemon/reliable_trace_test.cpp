@@ -27,8 +27,6 @@ namespace {
 // intraprocess delivery off before any exists, so the readers get the trace over shared memory as
 // `ciid record` and `ciid scenario` in their own processes do, and Fast DDS 2.9's liveliness
 // deadlock between two participants' event threads cannot happen (transport::set_intraprocess_delivery).
-// (dds_io_test keeps it on: its tests write single samples right after a one-sided match, which
-// only intraprocess delivery makes safe.)
 const bool kIntraprocessOff = (tr::set_intraprocess_delivery(false), true);
 
 // A DDS domain of this process's own (RESOURCE_LOCK dds_pid_domain): two of these binaries at once

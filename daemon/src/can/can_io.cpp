@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <map>
 
 #include "ciid/common/config_error.hpp"
@@ -48,12 +49,24 @@ std::vector<std::size_t> hw_index(const DaemonConfig& c) {
 }
 }  // namespace
 
+int hw_fault_after_misses(const DaemonConfig& c) {
+  // The daemon's fault monitor owns the silent motor (motor_silent after motor_silent_ticks): its
+  // reaction damps every motor (zero feed-forward torque, joint damping only) for damping_time_s,
+  // then disables them. ciid::hw's own latch sends zero torque to every motor until cleared, so
+  // at the same threshold it turned that damping into zero torque. Its latch comes after the
+  // daemon's whole reaction instead (detection, damping, one more detection time to disable): a
+  // backstop for a daemon that kept commanding (e.g. safety.reactions.motor_silent: ignore).
+  const std::int64_t silent = c.safety.thresholds.motor_silent_ticks;
+  const std::int64_t n = 2 * silent + static_cast<std::int64_t>(c.safety.state_machine.damping_ticks);
+  return static_cast<int>(std::clamp<std::int64_t>(n, 1, std::numeric_limits<int>::max()));
+}
+
 hw::HwConfig hw_config(const DaemonConfig& c) {
   hw::HwConfig h;
   h.source = c.file.string();
   h.loop_rate_hz = c.rate_hz;
   h.reply_timeout_s = static_cast<double>(c.can.reply_timeout_ns) * 1e-9;
-  h.fault_after_misses = static_cast<int>(c.safety.thresholds.motor_silent_ticks);
+  h.fault_after_misses = hw_fault_after_misses(c);
   for (const auto& m : c.motors) {
     auto it = std::find_if(h.buses.begin(), h.buses.end(),
                            [&](const hw::BusConfig& b) { return b.interface == m.bus; });

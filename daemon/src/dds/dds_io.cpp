@@ -590,6 +590,19 @@ void DdsIo::publish_diagnostics(const DiagnosticsInput& in) noexcept {
 std::uint32_t DdsIo::state_writers_matched() const noexcept {
   return impl_->state ? impl_->state->matched() : impl_->base->matched();
 }
+DdsMatched DdsIo::matched() const noexcept {
+  const Impl& d = *impl_;
+  DdsMatched m;
+  m.state = d.state ? d.state->matched() : 0;
+  m.base = d.base ? d.base->matched() : 0;
+  m.mode = d.mode.matched();
+  m.targets = d.targets.matched();
+  m.schedule = d.schedule->matched();
+  m.command = d.command ? d.command->matched() : 0;
+  m.trace = d.reliable_trace ? d.reliable_trace->matched() : d.trace->matched();
+  m.diagnostics = d.diagnostics.matched();
+  return m;
+}
 std::uint32_t DdsIo::command_readers_matched() const noexcept {
   return impl_->command ? impl_->command->matched() : 0;
 }

@@ -60,6 +60,11 @@ dds::DataWriterQos trace_qos(std::int64_t block_ns) {
 using ciid::transport::futex_wait;
 using ciid::transport::futex_wake;
 
+// Teardown: how long the destructor waits for the readers to acknowledge what the history holds
+// (a full history of 1,024 samples is about 0.5 s for a reader taking 2 ms per 4 samples). ciidd's
+// teardown watchdog (daemon/main.cpp) allows more than this.
+constexpr std::int64_t kTeardownAckWaitNs = 2'000'000'000;
+
 }  // namespace
 
 struct ReliableTraceWriter::Listener : dds::DataWriterListener {
@@ -97,6 +102,13 @@ ReliableTraceWriter::~ReliableTraceWriter() {
   sem_post(&wake_);
   thread_.join();
   sem_destroy(&wake_);
+  // Fast DDS 2.9 (upstream PR 4076, not backported to 2.9): delete_datawriter releases the samples
+  // still in the history without the writer's lock while the event thread's heartbeat may be
+  // walking them (StatefulWriter::add_gaps_for_holes_in_history_), which can spin there for good.
+  // Acknowledged samples leave a volatile writer's history, so once every matched reader has
+  // acknowledged, the history is empty and there is nothing left to race on. Bounded: a reader
+  // that never acknowledges (stuck, or gone without unmatching) leaves the old risk, no more.
+  writer_->wait_for_acknowledgments(duration(kTeardownAckWaitNs));
   publisher_->delete_datawriter(writer_);
   participant_.native()->delete_publisher(publisher_);
 }

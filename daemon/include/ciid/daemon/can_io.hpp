@@ -20,6 +20,10 @@ namespace ciid::daemon {
 // The ciid::hw layout described by the daemon configuration (buses in order of first use).
 // Throws ciid::ConfigError (from hw's own validation, e.g. bus load) naming the daemon file.
 hw::HwConfig hw_config(const DaemonConfig& c);
+// Missed replies in a row after which ciid::hw latches its own motor fault (zero torque to every
+// motor): past the daemon's motor_silent reaction (2 · safety.motor_silent_ticks + the damping
+// ticks), so the daemon's damping reaches the motors that still answer.
+int hw_fault_after_misses(const DaemonConfig& c);
 
 class CanIo final : public RobotIo {
  public:

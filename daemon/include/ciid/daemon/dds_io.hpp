@@ -62,6 +62,15 @@ struct TraceCounters {
 
 DdsIoOptions dds_io_options(const DaemonConfig& c);
 
+// How many remote endpoints each of the daemon's endpoints has matched: writers for its readers,
+// readers for its writers (0 for an endpoint this mode does not have). Discovery is one-sided:
+// a peer's writer can see the daemon's reader before that reader knows the writer, and a sample
+// sent in between can be lost, so a tool that sends one sample waits for both sides.
+struct DdsMatched {
+  std::uint32_t state = 0, base = 0, mode = 0, targets = 0, schedule = 0;  // readers
+  std::uint32_t command = 0, trace = 0, diagnostics = 0;                   // writers
+};
+
 // Contacts measured with the latest state (RobotState or BaseStateStamped measured_*: a simulator,
 // or force sensors): world force N, gap m; the first n entries are used. Traced with the tick.
 struct MeasuredContacts {
@@ -119,6 +128,7 @@ class DdsIo final : public RobotIo, public LockstepSync {
   std::uint64_t requests_ignored_stale() const noexcept { return stale_requests_; }
   std::uint32_t state_writers_matched() const noexcept;
   std::uint32_t command_readers_matched() const noexcept;
+  DdsMatched matched() const noexcept;
   std::uint64_t samples_rejected() const noexcept;
   std::uint64_t targets_rejected_by_transport() const noexcept;
   // Scheduled targets (RT-safe reads of loop-thread counters, exact once the loop stopped).
