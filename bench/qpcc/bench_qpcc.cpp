@@ -51,7 +51,7 @@ void report(const char* name, Eigen::Index na, Eigen::Index nc, Eigen::Index m, 
   solver.settings.warm_start = warm;
   solver.settings.polish = g_polish;
   solver.settings.explore_cold = g_polish;
-  std::vector<double> t, it;
+  std::vector<double> t, it, ps;
   int solved = 0;
   for (int k = 0; k < ticks; ++k) {
     solver.problem.b = seq.b[static_cast<std::size_t>(k)];
@@ -61,13 +61,15 @@ void report(const char* name, Eigen::Index na, Eigen::Index nc, Eigen::Index m, 
     const auto t1 = std::chrono::steady_clock::now();
     t.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     it.push_back(solver.results.iterations_inner);
+    ps.push_back(solver.results.polish_solves);
   }
   std::printf(
       "%-22s %-4s solved %3d/%d  time us: median %8.1f p99 %8.1f max %8.1f   iterations: median %5.0f p99 "
-      "%5.0f max %5.0f\n",
+      "%5.0f max %5.0f   polish solves: median %4.0f p99 %4.0f max %4.0f\n",
       name, warm ? "warm" : "cold", solved, ticks, pct(t, 0.5), pct(t, 0.99),
       *std::max_element(t.begin(), t.end()), pct(it, 0.5), pct(it, 0.99),
-      *std::max_element(it.begin(), it.end()));
+      *std::max_element(it.begin(), it.end()), pct(ps, 0.5), pct(ps, 0.99),
+      *std::max_element(ps.begin(), ps.end()));
 }
 
 void BM_Warm(benchmark::State& state) {
