@@ -8,7 +8,7 @@
 // none unavailable, the push visible, the simulator's contacts back through the base-state topic, the
 // daemon's clean exit. The sanding and the jumps are DISABLED_ (reasons at each test; measured in
 // docs/scenarios.md): with the joint state one tick old (the CAN replies, as on the robot) the
-// jumps miss landing bounds and the sanding's QPCC stops at max_iter on every contact tick.
+// jumps miss landing bounds; the sanding needs a guest boot of its own.
 // On a failure the logs' tails are printed: the guest's /tmp is gone after the run.
 #include <gtest/gtest.h>
 
@@ -94,22 +94,22 @@ TEST(ScenarioCan, Go2PushOverVcanWithinBounds) {
   EXPECT_TRUE(m["feet_on_ground"]["ok"].get<bool>()) << m["feet_on_ground"].dump();
 }
 
-// Not run (DISABLED_). Measured in process since (can_path_test, docs/scenarios.md "Over CAN, in
-// process"): the MIT position quantization alone breaks it, not the lag; no measured_state setting
-// tried fixes it yet. Earlier: over CAN the tick runs on the joint state of the tick before (the replies
-// to the previous tick's frames, as on the robot) and the MIT protocol quantizes it; in contact the
-// QPCC then stops at max_iter on most ticks (3000-6000 inner iterations where the DDS run needs
-// 1-10), about 1 s a tick in the guest, so 6.5 s of sanding takes hours there. With the polish
-// (panda_sanding.yaml since) it ran ~50 ms a tick, but a Fast DDS SHM mutex timeout aborted it at
-// 5.7 s (the second DDS process set of that guest boot); alone in a guest it finished in 360 s and
-// missed most bounds (in contact 0.4% of the ticks, force RMS 145 N). Measured: docs/scenarios.md
-// (process lockstep over CAN). Run it by hand with --gtest_also_run_disabled_tests (a guest of its own).
+// Not run (DISABLED_): it still misses bounds in the guest, needs a guest boot of its own (a second
+// set of DDS processes in one boot once aborted on a Fast DDS SHM mutex timeout,
+// docs/scenarios.md) and 6-9 min there; run it by hand with --gtest_also_run_disabled_tests in a
+// guest of its own. With franka_sanding's controller.can_set (the contact-gap settings,
+// docs/controller.md "Contact gaps"; every bound in process, can_path_test), two guest runs:
+// 6.5 s (509 s of wall time): force RMS 0.074 N (readings as they are: 145 N), max 1.6 N, in
+// contact 1.0 (was 0.004), slide 1.0, path RMS 0.16 mm, tilt 0.008 rad, every bound but the stick
+// fraction (0.0: 6.5 s ends before the rest phase's counted ticks, as in process). 7.5 s (374 s):
+// force RMS 0.25 N but max 15 N, in contact 0.89, tilt 0.080 rad, stick 0.0: the pad lost the
+// table around the stop / rest phases, which in process meet every bound (7.5 s: stick 0.963).
 TEST(ScenarioCan, DISABLED_FrankaSandingOverVcanWithinBounds) {
-  const nlohmann::json s = run_checked("franka_sanding", " --set duration=6.5");
+  const nlohmann::json s = run_checked("franka_sanding", " --set duration=7.5");
   ASSERT_FALSE(s.is_null());
   // Over CAN the daemon runs the controller from tick 1 and the last two ticks have no simulator
   // step after them here.
-  EXPECT_EQ(s["ticks"].get<int>(), 6497);
+  EXPECT_EQ(s["ticks"].get<int>(), 7497);
   ciid::test::expect_sanding_metrics(s["metrics"]);
 }
 
