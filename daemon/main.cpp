@@ -1,6 +1,7 @@
 // ciidd: the 1 kHz control daemon. `ciidd --config FILE.yaml [--set key=value ...] [--check]`.
 // Exit codes: 0 clean (including a completed SIGTERM shutdown), 1 run-time failure, 2 bad
 // configuration or arguments.
+#include <execinfo.h>
 #include <unistd.h>
 #include <CLI/CLI.hpp>
 
@@ -65,6 +66,9 @@ void write_stderr(const char* s) noexcept {
     write_stderr("unknown exception");
   }
   write_stderr("\n");
+  // Where it was thrown from (Fast DDS's exported symbols; no allocation).
+  void* frames[48];
+  ::backtrace_symbols_fd(frames, ::backtrace(frames, 48), STDERR_FILENO);
   ::_exit(g_teardown_exit_code);
 }
 
@@ -257,11 +261,14 @@ int run(const DaemonConfig& cfg) {
 #if CIID_DAEMON_HAVE_DDS
   if (dds_raw != nullptr) {
     // Lockstep: the last ticks reach the recorders before the writer goes (bounded).
-    dds_raw->flush_trace(std::chrono::milliseconds(1000));
+    const bool flushed = dds_raw->flush_trace(std::chrono::milliseconds(1000));
     const TraceCounters t = dds_raw->trace_counters();
     std::cerr << "ciidd: trace (" << (t.reliable ? "reliable" : "best effort") << "): " << t.published
               << " published, " << t.dropped << " dropped";
     if (t.reliable) std::cerr << ", " << t.loop_waits << " ticks waited for a slow reader";
+    // A reliable reader still behind at exit is what makes the writer's teardown risky (Fast DDS
+    // 2.9, docs/daemon.md "Teardown"): say so, then the writer waits up to 2 s more.
+    if (t.reliable && !flushed) std::cerr << "; not yet acknowledged by every reader";
     std::cerr << "\n";
     guard_teardown(exit_code);
   }
