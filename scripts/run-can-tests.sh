@@ -5,7 +5,7 @@
 #   3. otherwise it FAILS with an explanation. It never passes without having run the tests.
 # Usage: run-can-tests.sh [--shared-dir DIR] [--timeout S] BINARY [ARGS...] [--and BINARY [ARGS...]]...
 #   --timeout S: limit for everything run in the guest (default 800 s; the guest-side timeout).
-# CTest runs it as can_vm_suite; by hand, e.g.:
+# CTest runs it as the *_can_vm_* entries; by hand, e.g.:
 #   scripts/run-can-tests.sh build/tests/hw/test_hw_vcan --gtest_filter='*Silenced*'
 #   scripts/run-can-tests.sh build/bench/hw/bench_hw --benchmark_filter=Vcan
 set -euo pipefail

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "ciid/daemon/can_io.hpp"
 #include "ciid/daemon/config.hpp"
@@ -293,8 +294,28 @@ struct ScenarioLink final : scenario::Link {
       motor.push_back(cfg_motors[static_cast<std::size_t>(it - cfg_joints.begin())]);
     }
     reply = c.make_state();
+    ctrl = &c;
     (void)sim;
   }
+  const control::Controller* ctrl = nullptr;
+  // Measurement by hand (CIID_CAN_PATH_ESTERR=1): the state the tick ran on against the simulator's.
+  double est_err_q = 0, est_err_v = 0, meas_err_q = 0, meas_err_v = 0;
+  long est_ticks = 0;
+  void compare(const sim::Simulator& sim, const control::State& measured) {
+    const auto& e = ctrl->estimated();
+    const double eq = (e.q - sim.q()).tail(ctrl->na()).cwiseAbs().maxCoeff();
+    const double ev = (e.v - sim.v()).cwiseAbs().maxCoeff();
+    const double mq = (measured.q - sim.q()).tail(ctrl->na()).cwiseAbs().maxCoeff();
+    const double mv = (measured.v - sim.v()).cwiseAbs().maxCoeff();
+    est_err_q = std::max(est_err_q, eq);
+    est_err_v = std::max(est_err_v, ev);
+    meas_err_q = std::max(meas_err_q, mq);
+    meas_err_v = std::max(meas_err_v, mv);
+    if (++est_ticks % 100 == 0)
+      std::printf("tick %ld: |q_est - q| %.2e |v_est - v| %.2e  |q_meas - q| %.2e |v_meas - v| %.2e\n",
+                  est_ticks, eq, ev, mq, mv);
+  }
+  control::State last_measured;
   void sample(const sim::Simulator& sim, control::State& s) const {
     s.q = sim.q();
     s.v = sim.v();
@@ -323,9 +344,12 @@ struct ScenarioLink final : scenario::Link {
     have = true;
     st.q = reply.q;
     st.v = reply.v;
+    last_measured = st;
     sample(sim, reply);  // the drivers answer this tick's frames with the state before the step
   }
   void actuate(const sim::Simulator& sim, const Eigen::VectorXd& tau, Eigen::VectorXd& out) override {
+    if (std::getenv("CIID_CAN_PATH_ESTERR") != nullptr && last_measured.q.size() > 0)
+      compare(sim, last_measured);
     for (std::size_t j = 0; j < motor.size(); ++j) {
       const int i = static_cast<int>(j);
       if (!var.quantize || !(qmask & 4)) {
@@ -362,7 +386,10 @@ ScenarioRun run_scenario(const std::string& name, std::vector<std::string> sets,
                          bool can_set = false) {
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("ciid_can_path_" + name + "_" + std::to_string(::getpid()));
-  if (const char* e = std::getenv("CIID_CAN_PATH_SET")) sets.emplace_back(e);
+  if (const char* e = std::getenv("CIID_CAN_PATH_SET")) {  // measurement by hand: "k=v[ k=v...]"
+    std::istringstream in(e);
+    for (std::string kv; in >> kv;) sets.push_back(kv);
+  }
   scenario::Scenario sc =
       scenario::load_scenario(test::config_path("scenarios/" + name + ".yaml"), sets, dir);
   // As `--can` runs it: the scenario's controller.can_set applied.
@@ -445,7 +472,16 @@ TEST(CanPathScenario, MeasureVariants) {
 // Disabled: it passed with the solver of 7393b3b; after the qpcc mode-profile change of 3736e34
 // (a clipped breaking contact penalised as on its constraint) the can_set run re-makes 3 of
 // 4 contacts (landing orientation 0.131 rad, within its bound), with or without bcl_restart_ratio.
-// The estimate's margin is that thin; the jump over CAN stays open (#9).
+// Why (session 7, trace by CIID_CAN_PATH_TRACE): not the landing. All four feet touch from 0.930 s;
+// in the hold 1-3 feet are predicted sliding on nearly every tick, FL and RR switch to break at
+// 1.896 s and FL rises above 1 mm at 1.974 s, inside the 0.2 s window. The feet slide because they
+// land wide: the hips are abducted +-0.77 rad at touchdown (nominal 0), driven out after lift-off by
+// the base-height task (the rest of the push phase, weight 100, the base above its target; then
+// the flight's weight 0.1 toward a target 0.13 m lower): moving leg mass up lowers the base
+// relative to the centre of mass. The posture task then pulls the feet in, and sliding them costs
+// only the Wc = 1e-3 contact term. No scenario or estimator setting tried (docs/scenarios.md, ~50
+// combinations, each on up to 4 jump variations) met every bound on the CAN data and on a --set variation
+// too; the exact-data jump passes by a similar margin. Stays open (#9).
 TEST(CanPathScenario, DISABLED_Go2JumpWithinBoundsOnTheQuantizedOneTickOldState) {
   const Variant can{true, true, true};
   const ScenarioRun fixed = run_scenario("go2_jumping", {}, can, true);

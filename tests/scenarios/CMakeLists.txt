@@ -21,17 +21,29 @@ ciid_add_test(NAME test_scenario_push SOURCES push_test.cpp LIBS ciid::scenario 
 ciid_add_test(NAME test_scenario_processes SOURCES processes_test.cpp LIBS ciid::scenario TIMEOUT 300 RESOURCE_LOCK dds_pid_domain)
 target_compile_definitions(test_scenario_processes PRIVATE CIID_CLI_PATH="$<TARGET_FILE:ciid>")
 add_dependencies(test_scenario_processes ciid ciidd ciid-sim)
-# The same processes with ciidd's motors on vcan (`ciid scenario NAME --can`): needs vcan0..3, so one
-# CTest entry through scripts/run-can-tests.sh (the QEMU guest on this host), alone on the CPUs. Runs
-# go2_standing_push (97-183 s in the guest here while the other engineers built); the sanding and the
-# jumps over CAN are DISABLED_ in the source (they miss bounds or take hours there: docs/scenarios.md).
+# The same processes with ciidd's motors on vcan (`ciid scenario NAME --can`): needs vcan0..3, so each
+# runs through scripts/run-can-tests.sh (the QEMU guest on this host), alone on the CPUs, and each
+# scenario in a guest boot of its own: a second set of Fast DDS processes in one boot aborted on the
+# SHM transport's "owner died" mutex (docs/scenarios.md). Measured wall times are in docs/scenarios.md.
 add_executable(test_scenario_can scenario_can_test.cpp)
 target_link_libraries(test_scenario_can PRIVATE ciid::scenario ciid::test_common GTest::gtest GTest::gtest_main
                                                 ciid::options)
 target_compile_definitions(test_scenario_can PRIVATE CIID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            CIID_SHARED_DIR="${CIID_SHARED_DIR}" CIID_CLI_PATH="$<TARGET_FILE:ciid>")
 add_dependencies(test_scenario_can ciid ciidd ciid-sim)
-add_test(NAME scenario_can_vm_suite
-         COMMAND ${PROJECT_SOURCE_DIR}/scripts/run-can-tests.sh --shared-dir ${CIID_SHARED_DIR} --timeout 600
-                 $<TARGET_FILE:test_scenario_can>)
-set_tests_properties(scenario_can_vm_suite PROPERTIES TIMEOUT 760 RUN_SERIAL TRUE LABELS "can")
+# ciid_add_can_scenario(NAME TEST GUEST_TIMEOUT_S): CTest entry scenario_can_vm_NAME, one guest boot
+# running the test_scenario_can case TEST (e.g. ScenarioCan.Go2PushOverVcanWithinBounds); CTest's
+# own limit is the guest's plus 160 s for the boot and the shutdown. One more scenario over CAN is
+# one more line here (and its TEST not DISABLED_ in scenario_can_test.cpp).
+function(ciid_add_can_scenario name test guest_timeout)
+  add_test(NAME scenario_can_vm_${name}
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/run-can-tests.sh --shared-dir ${CIID_SHARED_DIR} --timeout ${guest_timeout}
+                   $<TARGET_FILE:test_scenario_can> --gtest_filter=${test})
+  math(EXPR ctest_timeout "${guest_timeout} + 160")
+  set_tests_properties(scenario_can_vm_${name} PROPERTIES TIMEOUT ${ctest_timeout} RUN_SERIAL TRUE LABELS "can")
+endfunction()
+# go2_standing_push: 97-183 s in the guest here while the other engineers built.
+ciid_add_can_scenario(go2_push ScenarioCan.Go2PushOverVcanWithinBounds 600)
+# Not yet (DISABLED_ in scenario_can_test.cpp, reasons there): the sanding, the jumps. When one
+# passes: ciid_add_can_scenario(go2_jump ScenarioCan.Go2JumpOverVcanWithinBounds 600), and
+# ciid_add_can_scenario(franka_sanding ScenarioCan.FrankaSandingOverVcanWithinBounds 900).

@@ -4,7 +4,8 @@
 // over DDS (BaseStateStamped.measured_*), the script's targets as over DDS. Needs vcan: CTest runs
 // this binary through scripts/run-can-tests.sh (the QEMU guest on this host).
 //
-// What runs (CTest scenario_can_vm_suite): go2_standing_push, every bounded metric within its bound and
+// What runs (CTest scenario_can_vm_go2_push, one guest boot per scenario: tests/scenarios/
+// CMakeLists.txt, ciid_add_can_scenario): go2_standing_push, every bounded metric within its bound and
 // none unavailable, the push visible, the simulator's contacts back through the base-state topic, the
 // daemon's clean exit. The sanding and the jumps are DISABLED_ (reasons at each test; measured in
 // docs/scenarios.md): with the joint state one tick old (the CAN replies, as on the robot) the
@@ -133,6 +134,9 @@ TEST(ScenarioCan, DISABLED_Go2JumpOverVcanWithinBoundsAt7cm) {
 // (contacts_remade 2 < 4, landing orientation error 0.152 > 0.15 rad, in the guest); with the
 // scenario's controller.can_set (the measured_state estimate, session 6), which meets every bound on
 // the same data in process (can_path_test), the guest run re-made 3 (landing 0.137 rad, within).
+// In process the same run re-makes 3 since the solver change 3736e34: the stance keeps sliding after
+// a wide landing and one foot rises in the last 0.2 s (can_path_test, docs/scenarios.md). Once it
+// passes, enable it here and add ciid_add_can_scenario(go2_jump ...) in tests/scenarios/CMakeLists.txt.
 TEST(ScenarioCan, DISABLED_Go2JumpOverVcanWithinBounds) {
   const nlohmann::json s = run_checked("go2_jumping");
   ASSERT_FALSE(s.is_null());
