@@ -104,7 +104,9 @@ TEST(ScenarioCan, Go2PushOverVcanWithinBounds) {
 // contact 1.0 (was 0.004), slide 1.0, path RMS 0.16 mm, tilt 0.008 rad, every bound but the stick
 // fraction (0.0: 6.5 s ends before the rest phase's counted ticks, as in process). 7.5 s (374 s):
 // force RMS 0.25 N but max 15 N, in contact 0.89, tilt 0.080 rad, stick 0.0: the pad lost the
-// table around the stop / rest phases, which in process meet every bound (7.5 s: stick 0.963).
+// table at t = 6.95 s (stop phase): the QPCC at max_iter predicts all spheres to break, the pad
+// rises beyond the contact margin and nothing brings it back (docs/controller.md, "Contact gaps").
+// In process the same scenario meets every bound (7.5 s: stick 0.963).
 TEST(ScenarioCan, DISABLED_FrankaSandingOverVcanWithinBounds) {
   const nlohmann::json s = run_checked("franka_sanding", " --set duration=7.5");
   ASSERT_FALSE(s.is_null());
