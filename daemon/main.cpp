@@ -41,12 +41,12 @@ constexpr std::chrono::milliseconds kTraceReaderSettle{1000};
 // - a reliable writer deleted with unacknowledged samples can hang for good (docs/daemon.md):
 //   past kTeardownTimeout the process exits without finishing (with the exit code it had), rather
 //   than wait for systemd's stop timeout (15 s) to kill it;
-// - within about a second of a peer's SIGKILL, deleting the participant may lock a shared-memory
-//   port mutex the dead peer held: Fast DDS builds boost::interprocess with a 1 s lock timeout,
-//   which throws "Interprocess mutex timeout ... owner died" where nothing catches it (seen as an
-//   abort, rc 134; a crash in SharedMemTransport::delete_input_channel in the transport tests,
-//   tests/transport/peer_process.hpp), i.e. std::terminate. The handler names the exception and
-//   exits with the exit code instead of aborting.
+// - after a peer's SIGKILL, Fast DDS's data-sharing listener thread (DataSharingListener::run),
+//   woken (most likely by the teardown stopping it), re-locks the shared notification mutex the
+//   dead writer held: Fast DDS builds boost::interprocess with a 1 s lock timeout, the lock throws
+//   "Interprocess mutex timeout ... owner died", nothing in that thread catches it, and
+//   std::terminate aborts (rc 134). The handler prints the exception and a backtrace and exits
+//   with the exit code.
 // Either leaves Fast DDS's files in /dev/shm, which the next start recovers from.
 constexpr std::chrono::seconds kTeardownTimeout{5};
 int g_teardown_exit_code = 0;

@@ -18,6 +18,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <exception>
 #include <mutex>
 #include <thread>
 
@@ -163,9 +164,17 @@ struct Publisher<T>::Impl : dds::DataWriterListener {
 
   bool write_locked(const T& s) {
     std::lock_guard lock(write_mutex);
-    if (writer->write(const_cast<T*>(&s))) {  // the 2.9 API takes void*
-      bump(published);
-      return true;
+    try {
+      if (writer->write(const_cast<T*>(&s))) {  // the 2.9 API takes void*
+        bump(published);
+        return true;
+      }
+    } catch (const std::exception&) {
+      // Fast DDS 2.9 delivering by data-sharing to a reader whose process died holding the
+      // reader's notification mutex: boost::interprocess gives up after 1 s and throws
+      // ("Interprocess mutex timeout ... owner died"; seen from ciidd's command writer after
+      // ciid-sim's SIGKILL, docs/daemon.md). Uncaught it ends this thread and the process; caught,
+      // it is a failed write, until the dead participant's lease expires and it is unmatched.
     }
     bump(write_failed);
     return false;

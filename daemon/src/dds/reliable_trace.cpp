@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <exception>
 
 #include <ciid_msgsPubSubTypes.h>
 
@@ -128,7 +129,7 @@ void ReliableTraceWriter::run() {
         continue;
       }
       // Blocks at most block_ns while the history is full of unacknowledged samples.
-      if (writer_->write(scratch_.get())) {
+      if (write_caught()) {
         published_.fetch_add(1, std::memory_order_relaxed);
         stalled_.store(false, std::memory_order_release);
       } else {
@@ -138,6 +139,16 @@ void ReliableTraceWriter::run() {
       queued_.fetch_sub(1, std::memory_order_release);
     }
     if (stop_.load(std::memory_order_acquire)) return;
+  }
+}
+
+bool ReliableTraceWriter::write_caught() noexcept {
+  // Fast DDS 2.9 can throw from write() when a peer died holding a shared-memory mutex
+  // (boost::interprocess's 1 s lock timeout, docs/daemon.md): a failed write, not the process.
+  try {
+    return writer_->write(scratch_.get());
+  } catch (const std::exception&) {
+    return false;
   }
 }
 

@@ -69,6 +69,7 @@ class ReliableTraceWriter {
  private:
   struct Listener;
   void run();
+  bool write_caught() noexcept;  // writer thread: DataWriter::write, an exception as a failure
 
   transport::Participant& participant_;
   std::int64_t block_ns_;
