@@ -6,13 +6,12 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
-#include <filesystem>
-#include <fstream>
 #include <optional>
 
 #include "alloc_counter.hpp"
 #include "ciid/common/config_error.hpp"
 #include "ciid/control/controller.hpp"
+#include "controller_yaml.hpp"
 #include "go2_standing.hpp"
 #include "test_paths.hpp"
 
@@ -20,20 +19,13 @@ namespace {
 
 using namespace ciid;
 using namespace ciid::control;
-namespace fs = std::filesystem;
 
 // go2_standing.yaml with contact.gap_stabilization set (absent when beta is empty), written to a
 // temporary file with absolute paths.
 Controller go2(std::optional<YAML::Node> beta, const std::string& tag) {
-  const fs::path src = test::config_path("controllers/go2_standing.yaml");
-  YAML::Node c = YAML::LoadFile(src.string());
-  c["robot"]["urdf"] = (src.parent_path() / c["robot"]["urdf"].as<std::string>()).string();
-  if (c["environment"] && c["environment"].IsScalar())
-    c["environment"] = (src.parent_path() / c["environment"].as<std::string>()).string();
+  YAML::Node c = test::shipped_controller_yaml("go2_standing.yaml");
   if (beta) c["contact"]["gap_stabilization"] = *beta;
-  const fs::path out = fs::temp_directory_path() / ("ciid_gap_stab_" + tag + ".yaml");
-  std::ofstream(out) << YAML::Dump(c);
-  return Controller::from_yaml(out.string());
+  return Controller::from_yaml(test::write_temp_yaml(c, "gap_stab_" + tag));
 }
 
 // The Go2 at its posture target, level, feet `gap` above z = 0 (negative: into the ground), at rest.
@@ -99,16 +91,10 @@ TEST(GapStabilization, ObserverKeepsThePredictedGapWithinTheQuantizationBand) {
   // the feet stay loaded.
   const double step = 1e-5;
   for (const double band_fraction : {0.5, 3.0}) {
-    const fs::path src = test::config_path("controllers/go2_standing.yaml");
-    YAML::Node cfgy = YAML::LoadFile(src.string());
-    cfgy["robot"]["urdf"] = (src.parent_path() / cfgy["robot"]["urdf"].as<std::string>()).string();
-    if (cfgy["environment"] && cfgy["environment"].IsScalar())
-      cfgy["environment"] = (src.parent_path() / cfgy["environment"].as<std::string>()).string();
+    YAML::Node cfgy = test::shipped_controller_yaml("go2_standing.yaml");
     cfgy["contact"]["gap_observer"] = true;
     cfgy["measured_state"]["joint_position_step"] = step;
-    const fs::path out = fs::temp_directory_path() / "ciid_gap_observer.yaml";
-    std::ofstream(out) << YAML::Dump(cfgy);
-    Controller c = Controller::from_yaml(out.string());
+    Controller c = Controller::from_yaml(test::write_temp_yaml(cfgy, "gap_observer"));
     Controller::Targets t = c.make_targets();
     const State s0 = go2_at_gap(c, t, 0.0);
     c.hold(s0, t);
@@ -147,16 +133,11 @@ TEST(GapStabilization, ObserverKeepsThePredictedGapWithinTheQuantizationBand) {
   } catch (const ConfigError& e) {
     ADD_FAILURE() << e.what();
   }
-  const fs::path src = test::config_path("controllers/go2_standing.yaml");
-  YAML::Node cfgy = YAML::LoadFile(src.string());
-  cfgy["robot"]["urdf"] = (src.parent_path() / cfgy["robot"]["urdf"].as<std::string>()).string();
-  if (cfgy["environment"] && cfgy["environment"].IsScalar())
-    cfgy["environment"] = (src.parent_path() / cfgy["environment"].as<std::string>()).string();
+  YAML::Node cfgy = test::shipped_controller_yaml("go2_standing.yaml");
   cfgy["contact"]["gap_observer"] = true;
-  const fs::path out = fs::temp_directory_path() / "ciid_gap_observer_bad.yaml";
-  std::ofstream(out) << YAML::Dump(cfgy);
+  const std::string out = test::write_temp_yaml(cfgy, "gap_observer_bad");
   try {
-    (void)Controller::from_yaml(out.string());
+    (void)Controller::from_yaml(out);
     ADD_FAILURE() << "no error without measured_state.joint_position_step";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("contact.gap_observer"), std::string::npos) << e.what();

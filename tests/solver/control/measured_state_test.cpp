@@ -4,13 +4,11 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
-#include <filesystem>
-#include <fstream>
-
 #include "alloc_counter.hpp"
 #include "ciid/common/config_error.hpp"
 #include "ciid/control/controller.hpp"
 #include "ciid/dynamics/algorithms.hpp"
+#include "controller_yaml.hpp"
 #include "go2_standing.hpp"
 #include "test_paths.hpp"
 
@@ -18,20 +16,13 @@ namespace {
 
 using namespace ciid;
 using namespace ciid::control;
-namespace fs = std::filesystem;
 
 // A shipped controller config with `measured_state` set, written to a temporary file (paths made
 // absolute so it loads from there).
 Controller with_measured_state(const std::string& name, const YAML::Node& ms, const std::string& tag) {
-  const fs::path src = test::config_path("controllers/" + name);
-  YAML::Node c = YAML::LoadFile(src.string());
-  c["robot"]["urdf"] = (src.parent_path() / c["robot"]["urdf"].as<std::string>()).string();
-  if (c["environment"] && c["environment"].IsScalar())
-    c["environment"] = (src.parent_path() / c["environment"].as<std::string>()).string();
+  YAML::Node c = test::shipped_controller_yaml(name);
   c["measured_state"] = ms;
-  const fs::path out = fs::temp_directory_path() / ("ciid_measured_state_" + tag + ".yaml");
-  std::ofstream(out) << YAML::Dump(c);
-  return Controller::from_yaml(out.string());
+  return Controller::from_yaml(test::write_temp_yaml(c, "measured_state_" + tag));
 }
 
 State go2_on_ground(Controller& c, const Controller::Targets& t) {
