@@ -482,6 +482,10 @@ TEST(CanPathScenario, MeasureVariants) {
 // only the Wc = 1e-3 contact term. No scenario or estimator setting tried (docs/scenarios.md, ~50
 // combinations, each on up to 4 jump variations) met every bound on the CAN data and on a --set variation
 // too; the exact-data jump passes by a similar margin. Stays open (#9).
+// With the sanding's gap settings added to can_set (contact.gap_stabilization 0.3, gap_observer)
+// this test passes (β 0.2 too; 0.5: 3 re-made), but in the guest over vcan the same can_set
+// re-made 3 and tilted the landing to 1.118 rad (0.137 without them), and jump_height 0.08 / 0.13,
+// mu 0.5 / 0.6 and land_sink 0.02 re-make 1-3 here: not shipped (measured session 7).
 TEST(CanPathScenario, DISABLED_Go2JumpWithinBoundsOnTheQuantizedOneTickOldState) {
   const Variant can{true, true, true};
   const ScenarioRun fixed = run_scenario("go2_jumping", {}, can, true);
