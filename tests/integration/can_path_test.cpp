@@ -381,6 +381,14 @@ struct ScenarioRun {
   scenario::Trace trace;
 };
 
+// Each bounded metric of a scenario summary within its bound (an unbounded one, reported only,
+// has no "ok"), and the summary's verdict with them.
+void expect_every_bound_met(const nlohmann::json& summary) {
+  for (const auto& [name, m] : summary["metrics"].items())
+    EXPECT_TRUE(!m["ok"].is_boolean() || m["ok"].get<bool>()) << name << ": " << m.dump();
+  EXPECT_TRUE(summary["passed"].get<bool>());
+}
+
 // The scenario's daemon config over CAN: NAME_vcan.yaml next to its `daemon.file` (as --can).
 ScenarioRun run_scenario(const std::string& name, std::vector<std::string> sets, const Variant& var,
                          bool can_set = false) {
@@ -490,9 +498,7 @@ TEST(CanPathScenario, DISABLED_Go2JumpWithinBoundsOnTheQuantizedOneTickOldState)
   const Variant can{true, true, true};
   const ScenarioRun fixed = run_scenario("go2_jumping", {}, can, true);
   report_scenario("go2_jumping (can_set)", can, fixed.summary);
-  for (const auto& [name, m] : fixed.summary["metrics"].items())
-    EXPECT_TRUE(!m["ok"].is_boolean() || m["ok"].get<bool>()) << name << ": " << m.dump();
-  EXPECT_TRUE(fixed.summary["passed"].get<bool>());
+  expect_every_bound_met(fixed.summary);
   EXPECT_GE(fixed.summary["metrics"]["contacts_broken_by_controller"]["value"].get<double>(), 4);
   const ScenarioRun raw = run_scenario("go2_jumping", {}, can, false);
   report_scenario("go2_jumping (readings as they are)", can, raw.summary);
@@ -516,9 +522,7 @@ TEST(CanPathScenario, FrankaSandingWithinBoundsOnTheQuantizedOneTickOldState) {
     const ScenarioRun fixed = run_scenario("franka_sanding", sets, can, true);
     report_scenario(sets.empty() ? "franka_sanding (can_set)" : "franka_sanding (can_set, force=30)", can,
                     fixed.summary);
-    for (const auto& [name, m] : fixed.summary["metrics"].items())
-      EXPECT_TRUE(!m["ok"].is_boolean() || m["ok"].get<bool>()) << name << ": " << m.dump();
-    EXPECT_TRUE(fixed.summary["passed"].get<bool>());
+    expect_every_bound_met(fixed.summary);
     EXPECT_GE(fixed.summary["metrics"]["in_contact_fraction"]["value"].get<double>(), 0.99);
   }
   const ScenarioRun raw = run_scenario("franka_sanding", {}, can, false);

@@ -202,9 +202,7 @@ void Controller::estimate_gaps() noexcept {
     const double measured = contacts_[i].gap;
     gap_[i] = measured;
     if (!settings_.gap_observer || !have_gap_pred_) continue;
-    int src = -1;
-    for (int k = 0; k < prev_count_; ++k)
-      if (prev_ids_[static_cast<std::size_t>(k)] == contacts_[i].id) src = k;
+    const int src = prev_slot(contacts_[i].id);
     if (src < 0) continue;
     const double c = contacts_.jacobian().row(3 * i + 2).segment(ov, na_).cwiseAbs().dot(step);
     gap_[i] = std::clamp(gap_pred_[src], measured - c, measured + c);
@@ -458,6 +456,12 @@ void Controller::build_contact_reference() noexcept {
   }
 }
 
+int Controller::prev_slot(contact::ContactId id) const noexcept {
+  for (int k = prev_count_ - 1; k >= 0; --k)
+    if (prev_ids_[static_cast<std::size_t>(k)] == id) return k;
+  return -1;
+}
+
 void Controller::remap_warm_start() noexcept {
   // The solver's warm start is stored by slot; contacts are matched to last tick's by id so a
   // foot that keeps touching keeps its impulse even when another contact appears before it.
@@ -471,10 +475,7 @@ void Controller::remap_warm_start() noexcept {
     ws_shat_ = w.shat;
     ws_ys_ = w.ys;
     for (int i = 0; i < nc_; ++i) {
-      int src = -1;
-      if (i < n)
-        for (int k = 0; k < prev_count_; ++k)
-          if (prev_ids_[static_cast<std::size_t>(k)] == contacts_[i].id) src = k;
+      const int src = i < n ? prev_slot(contacts_[i].id) : -1;
       if (src >= 0) {
         w.xhat.segment<3>(na_ + 3 * i) = ws_xhat_.segment<3>(na_ + 3 * src);
         w.y.segment<3>(na_ + 3 * i) = ws_y_.segment<3>(na_ + 3 * src);

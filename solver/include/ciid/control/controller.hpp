@@ -191,6 +191,8 @@ class Controller {
  private:
   void build_tasks(const State& s, const Targets& t) noexcept;
   void build_contact_reference() noexcept;
+  // Last tick's slot of contact `id` (by prev_ids_), or -1 when it is new.
+  [[nodiscard]] int prev_slot(contact::ContactId id) const noexcept;
   void remap_warm_start() noexcept;
   bool limit_rows(const State& s) noexcept;
   const State& estimate(const State& measured) noexcept;
