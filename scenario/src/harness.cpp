@@ -82,6 +82,7 @@ Harness::Harness(const Scenario& sc, Link* link) : sc_(sc), link_(link) {
     throw ConfigError(sc.file.string(), "scene.sim.dt", "lockstep needs the controller's dt");
   script_ = std::make_unique<TargetScript>(sc, *ctrl_);
   state_ = ctrl_->make_state();
+  initial_ = ctrl_->make_state();
   cmd_ = ctrl_->make_command();
   applied_ = Eigen::VectorXd::Zero(na_);
   if (link_ != nullptr) link_->attach(*sim_, *ctrl_);
@@ -280,13 +281,31 @@ void TargetScript::update(long tick, double t, const control::State& state) {
 
 void Harness::tick() {
   const double t = sim_->time();
+  // The script's clock is the tick's, k·Δt, as `ciid scenario` streams it to the daemon (the
+  // simulator's time is a running sum of its steps and differs in the last bits).
+  const double t_script = static_cast<double>(tick_) * ctrl_->settings().dt;
   if (link_ != nullptr) {
     link_->measure(*sim_, state_);
   } else {
     state_.q = sim_->q();
     state_.v = sim_->v();
   }
-  script_->update(tick_, t, state_);
+  if (tick_ == 0) {
+    // The script's first hold is on the simulator's initial state, as `ciid scenario` does over
+    // DDS and CAN (the scene's), not on what a link measured of it.
+    initial_.q = sim_->q();
+    initial_.v = sim_->v();
+    script_->update(tick_, t_script, initial_);
+    if (link_ != nullptr && !link_->commands_first_tick()) {
+      ++tick_;
+      applied_.setZero();
+      sim_->set_torque(applied_);
+      sim_->step();
+      return;
+    }
+  } else {
+    script_->update(tick_, t_script, state_);
+  }
   ctrl_->step(state_, script_->targets(), cmd_);
   const double dt = ctrl_->settings().dt;
   // Predicted normal force sum: what the script's contact event listens to.

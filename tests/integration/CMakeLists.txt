@@ -24,6 +24,15 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
 
   # The CAN data path (MIT encoding, reply lag) in one process on the host: no vcan needed.
   ciid_add_test(NAME test_integration_can_path SOURCES can_path_test.cpp LIBS ciid::daemon ciid::sim ciid::scenario TIMEOUT 600)
+  target_compile_definitions(test_integration_can_path PRIVATE CIID_CLI_PATH="$<TARGET_FILE:ciid>")
+  add_dependencies(test_integration_can_path ciid ciidd ciid-sim)
+  # Its CanPathVcan case needs vcan: the link against ciidd + ciid-sim over vcan, one guest boot
+  # (0.9 s of sanding over CAN, about a minute in the guest).
+  add_test(NAME can_path_vm_fidelity
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/run-can-tests.sh --shared-dir ${CIID_SHARED_DIR} --timeout 600
+                   $<TARGET_FILE:test_integration_can_path> --gtest_filter=CanPathVcan.*
+                   --gtest_also_run_disabled_tests)
+  set_tests_properties(can_path_vm_fidelity PROPERTIES TIMEOUT 760 RUN_SERIAL TRUE LABELS "can")
 
   # Needs vcan0..vcan3: one CTest entry through the CAN runner (QEMU guest on this host); by hand
   #   scripts/run-can-tests.sh build/tests/integration/test_integration_lockstep_can

@@ -106,7 +106,9 @@ TEST(ScenarioCan, Go2PushOverVcanWithinBounds) {
 // force RMS 0.25 N but max 15 N, in contact 0.89, tilt 0.080 rad, stick 0.0: the pad lost the
 // table at t = 6.95 s (stop phase): the QPCC at max_iter predicts all spheres to break, the pad
 // rises beyond the contact margin and nothing brings it back (docs/controller.md, "Contact gaps").
-// In process the same scenario meets every bound (7.5 s: stick 0.963).
+// Session 8: the same run (daemon_trace.csv) against the in-process CAN link, tick by tick: the
+// same torques to 5e-9 N·m until tick 978, then apart (floating-point last bits, amplified); the
+// link's 7.5 s run misses too (can_path_test, CanPathScenario.DISABLED_FrankaSanding...).
 TEST(ScenarioCan, DISABLED_FrankaSandingOverVcanWithinBounds) {
   const nlohmann::json s = run_checked("franka_sanding", " --set duration=7.5");
   ASSERT_FALSE(s.is_null());

@@ -174,6 +174,11 @@ class Link {
   virtual void measure(const sim::Simulator& sim, control::State& state) = 0;
   // Each tick: the actuated joints' torques the step applies for the controller's `tau` (na).
   virtual void actuate(const sim::Simulator& sim, const Eigen::VectorXd& tau, Eigen::VectorXd& applied) = 0;
+  // False for a path whose first tick has no state yet and sends no torque (ciidd over CAN: tick 0
+  // has no motor reply, so no controller; the drivers' replies to its frames carry the state the
+  // controller first runs on at tick 1). The harness then steps tick 0 at zero torque without the
+  // controller and records no row for it, as the daemon's trace over CAN leaves tick 0 out.
+  [[nodiscard]] virtual bool commands_first_tick() const noexcept { return true; }
 };
 
 class Harness {
@@ -207,6 +212,7 @@ class Harness {
   std::unique_ptr<TargetScript> script_;
   Link* link_ = nullptr;
   control::State state_;
+  control::State initial_;  // the simulator's state at tick 0, for the script's first hold
   control::Command cmd_;
   Eigen::VectorXd applied_;  // na: torques through the link
   Trace trace_;
