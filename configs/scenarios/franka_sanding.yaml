@@ -126,6 +126,14 @@ metrics:
   path_max:             {kind: path_error_max, task: pad_xy, phases: [accelerate, slide_x, turn, slide_y, stop, rest], max: 0.005, unit: m}
   pad_tilt_max:         {kind: max_of, column: ori_err_pad_orientation, phases: [press, accelerate, slide_x, turn, slide_y, stop, rest], max: 0.05, unit: rad}
   joint_limit_violation: {kind: max_of, column: limit_violation, max: 0.01, unit: rad}
+  # Reported, not bounded: the touch phase's length. Today it always ends on its 2 s timeout, in
+  # every mode (measured, session 8: predicted force 0.0 on every touch tick, exact data too): a
+  # height task alone never asks the table for force, the pad rests on it unloaded while the
+  # height target sinks 2 cm below. With the force task on in the touch phase (pad_force weight 1)
+  # it ends by contact at 0.57-0.59 s and the nominal run meets every bound, but the rest phase
+  # then starts 1.4 s earlier and table_height=0.25 misses stick_fraction (0.55 with a 1 s rest,
+  # 0.78 with polish_try_stick: micro-slides predicted at rest): not shipped yet.
+  touch_duration:       {kind: phase_duration, phase: touch, unit: s}
   failures:             {max: 0}
   max_penetration:      {max: 0.002, unit: m}
   # Reported, not bounded: the largest simulator force while the pad comes down and the force task

@@ -255,6 +255,17 @@ double compute(const Ctx& c) {
       if (sel[r]) mx = std::max(mx, std::abs(x[r]));
     return mx;
   }
+  if (k == "phase_duration") {  // how long the script stayed in one phase (an `until:` phase's end)
+    const std::string name = c.str("phase");
+    int idx = -1;
+    for (std::size_t p = 0; p < c.sc.phases.size(); ++p)
+      if (c.sc.phases[p].name == name) idx = static_cast<int>(p);
+    if (idx < 0) c.fail("no script phase '" + name + "'");
+    const std::vector<double>& ph = tr.col("phase");
+    const auto ticks = std::count(ph.begin(), ph.end(), static_cast<double>(idx));
+    // A phase the run never reached has no duration: it fails a bound.
+    return ticks > 0 ? static_cast<double>(ticks) * c.dt : std::numeric_limits<double>::infinity();
+  }
   c.col("sim_fn");  // the remaining kinds need the simulator's forces
   const auto [fb, fe] = flight(tr);
   if (k == "flight_time") return static_cast<double>(fe - fb) * c.dt;

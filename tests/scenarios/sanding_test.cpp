@@ -1,6 +1,8 @@
 // Franka sanding in closed loop (in-process lockstep): the shipped scenario within every bound,
 // bit-identical across two runs, the pad's path as scripted, and a variation (another force
 // target, a lower table, a higher friction) within the same bounds; Panda free-space tracking.
+#include <algorithm>
+
 #include "scenario_test_util.hpp"
 
 namespace {
@@ -20,6 +22,13 @@ TEST(ScenarioSanding, WithinBoundsDeterministicAndOnThePath) {
   EXPECT_NEAR(fz.back(), 0.30, 1e-3);  // on the table top
   // At rest the simulator's normal force is the target (20 N) to 1%.
   EXPECT_NEAR(a.trace.col("sim_fn").back(), 20.0, 0.2);
+  // phase_duration: the ticks from the touch phase's first to the engage phase's first. Today the
+  // touch ends on its 2 s timeout (the predicted force stays at 0: configs/scenarios/franka_sanding.yaml).
+  const auto& ph = a.trace.col("phase");
+  const auto first = [&](double p) { return std::find(ph.begin(), ph.end(), p) - ph.begin(); };
+  const double touch_s = static_cast<double>(first(3) - first(2)) * 1e-3;
+  EXPECT_NEAR(a.summary["metrics"]["touch_duration"]["value"].get<double>(), touch_s, 1e-12);
+  EXPECT_NEAR(touch_s, 2.0, 1e-9);
   const auto b = run_scenario("franka_sanding", {}, "sand_b");
   ciid::test::expect_same_trace(a.trace, b.trace);
 }
