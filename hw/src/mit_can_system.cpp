@@ -7,6 +7,8 @@
 #include <cerrno>
 #include <cmath>
 #include <ctime>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "ciid/common/config_error.hpp"
@@ -43,25 +45,40 @@ struct Bus {
 // Frames read per recvmmsg() call.
 constexpr std::size_t kRxBatch = 16;
 
+std::vector<CanBus> open_buses(const HwConfig& cfg) {
+  validate(cfg);
+  std::vector<CanBus> buses;
+  buses.reserve(cfg.buses.size());
+  for (std::size_t b = 0; b < cfg.buses.size(); ++b) {
+    const BusConfig& bc = cfg.buses[b];
+    const std::array<std::uint32_t, 1> ids{bc.reply_can_id};
+    CanBusOptions opt;
+    opt.interface = bc.interface;
+    opt.fd = bc.fd;
+    opt.rcvbuf_bytes = bc.rcvbuf_bytes;
+    opt.accept_ids = ids;
+    try {
+      buses.emplace_back(CanBus(opt));
+    } catch (const ConfigError& e) {
+      throw ConfigError(cfg.source, "buses[" + std::to_string(b) + "].interface", e.what());
+    }
+  }
+  return buses;
+}
+
 class MitCanSystem final : public MotorSystem {
  public:
-  explicit MitCanSystem(const HwConfig& cfg)
+  MitCanSystem(const HwConfig& cfg, std::vector<CanBus> cans)
       : fault_after_(static_cast<std::uint32_t>(cfg.fault_after_misses)) {
     validate(cfg);
+    if (cans.size() != cfg.buses.size())
+      throw ConfigError(
+          cfg.source, "buses",
+          std::to_string(cfg.buses.size()) + " buses configured, " + std::to_string(cans.size()) + " given");
     buses_.reserve(cfg.buses.size());
     for (std::size_t b = 0; b < cfg.buses.size(); ++b) {
       const BusConfig& bc = cfg.buses[b];
-      const std::array<std::uint32_t, 1> ids{bc.reply_can_id};
-      CanBusOptions opt;
-      opt.interface = bc.interface;
-      opt.fd = bc.fd;
-      opt.rcvbuf_bytes = bc.rcvbuf_bytes;
-      opt.accept_ids = ids;
-      try {
-        buses_.emplace_back(CanBus(opt));
-      } catch (const ConfigError& e) {
-        throw ConfigError(cfg.source, "buses[" + std::to_string(b) + "].interface", e.what());
-      }
+      buses_.emplace_back(std::move(cans[b]));
       Bus& bus = buses_.back();
       bus.by_id.fill(-1);
       for (const MotorConfig& mc : bc.motors) {
@@ -171,8 +188,12 @@ class MitCanSystem final : public MotorSystem {
  private:
   void send(FrameKind kind) noexcept {
     // Replies still queued belong to an earlier tick: consume them now so they cannot pass for
-    // answers to the frames about to go out.
-    for (Bus& bus : buses_) drain(bus);
+    // answers to the frames about to go out. A bus-off error frame among them latches that bus's
+    // motors before their frames are packed.
+    for (Bus& bus : buses_) {
+      drain(bus);
+      latch_if_bus_off(bus);
+    }
     for (Motor& m : motors_) {
       m.awaiting = false;
       m.state.fresh = false;
@@ -277,10 +298,18 @@ class MitCanSystem final : public MotorSystem {
     return true;
   }
 
+  // A bus-off controller sends nothing: its motors are unreachable now, not after N ticks. Only
+  // they are latched: the other buses still carry the caller's damping and disable.
+  void latch_if_bus_off(Bus& bus) noexcept {
+    if (bus.can.error_state() != BusErrorState::bus_off) return;
+    for (std::size_t i : bus.motors) motors_[i].health.faulted = true;
+  }
+
   ExchangeStatus finish_tick() noexcept {
     bool missed = false;
+    bool latched = false;
     for (Bus& bus : buses_) {
-      const bool bus_off = bus.can.error_state() == BusErrorState::bus_off;
+      latch_if_bus_off(bus);
       for (std::size_t i : bus.motors) {
         Motor& m = motors_[i];
         m.awaiting = false;
@@ -291,14 +320,16 @@ class MitCanSystem final : public MotorSystem {
           missed = true;
           ++m.health.consecutive_misses;
           ++m.health.misses;
-          if (m.health.consecutive_misses >= fault_after_) m.health.faulted = true;
+          // The backstop for a caller that keeps commanding around a silent motor: every motor.
+          if (m.health.consecutive_misses >= fault_after_) {
+            m.health.faulted = true;
+            lifecycle_ = Lifecycle::fault;
+          }
         }
-        // A bus-off controller sends nothing: its motors are unreachable now, not after N ticks.
-        if (bus_off) m.health.faulted = true;
-        if (m.health.faulted) lifecycle_ = Lifecycle::fault;
+        latched = latched || m.health.faulted;
       }
     }
-    if (lifecycle_ == Lifecycle::fault) return ExchangeStatus::fault;
+    if (lifecycle_ == Lifecycle::fault || latched) return ExchangeStatus::fault;
     return missed ? ExchangeStatus::some_missed : ExchangeStatus::all_fresh;
   }
 
@@ -312,7 +343,11 @@ class MitCanSystem final : public MotorSystem {
 }  // namespace
 
 std::unique_ptr<MotorSystem> make_motor_system(const HwConfig& cfg) {
-  return std::make_unique<MitCanSystem>(cfg);
+  return std::make_unique<MitCanSystem>(cfg, open_buses(cfg));
+}
+
+std::unique_ptr<MotorSystem> make_motor_system_for_testing(const HwConfig& cfg, std::vector<CanBus> buses) {
+  return std::make_unique<MitCanSystem>(cfg, std::move(buses));
 }
 
 const char* to_string(Lifecycle l) noexcept {

@@ -1,8 +1,12 @@
 // io.mode can on vcan0 against ciid::hw's emulated MIT drivers (serviced by their own thread, as
 // ciid-sim does): state flows while configured, activate enables the drivers and the joint_hold
 // command reaches them, a silenced driver faults the daemon, the others get the fault command
-// (zero feed-forward torque, joint damping only: tau = -damping_kd * v) and end disabled.
+// (zero feed-forward torque, joint damping only: tau = -damping_kd * v) and end disabled; a bus
+// that goes bus-off latches only its own motors, the other bus's are damped, then disabled.
 // Runs where vcan0 exists (the QEMU guest, through scripts/run-can-tests.sh).
+#include <linux/can.h>
+#include <linux/can/error.h>
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -165,3 +169,110 @@ TEST(CanIoVcan, EightByteRepliesNeedReplyBytesEight) {
     EXPECT_EQ(bad, daemon_bytes == 8 ? 0u : 15u) << "5 ticks x 3 motors";
   }
 }
+
+// One bus of two goes bus-off (or error-passive): the daemon faults (damps) on the tick that reads
+// the controller's error frame; ciid::hw latches only that bus's motor (zero torque), the two motors
+// on the healthy bus get the damping command from that same tick on (kp 0, τ_ff 0, kd =
+// damping_kd / g²), for damping_time_s, then every motor is disabled.
+class CanIoVcanBusFault : public ::testing::TestWithParam<bool> {};
+
+TEST_P(CanIoVcanBusFault, OnlyTheFaultedBusIsLatchedTheOthersAreDampedThenDisabled) {
+  const bool bus_off = GetParam();
+  YAML::Node root = YAML::Load(kConfig);
+  root["robot"]["model"] = (std::filesystem::path(CIID_SOURCE_DIR) / "CMakeLists.txt").string();
+  root["motors"][2]["bus"] = "vcan1";
+  const DaemonConfig cfg = parse_config(root, "can_io_vcan_test.yaml");
+  const int damping_ticks = static_cast<int>(cfg.safety.state_machine.damping_ticks);
+  ASSERT_EQ(damping_ticks, 50);
+  ciid::hw::EmulatedRobot robot(hw_config(cfg));
+  const double q0[3] = {0.3, -0.4, 0.5};
+  const double v0[3] = {0.5, -0.8, 0.3};
+  std::size_t drv[3];
+  for (std::size_t i = 0; i < 3; ++i) {
+    drv[i] = robot.index_of(cfg.motors[i].joint);
+    robot.motor(drv[i]).set_joint_state(q0[i], v0[i]);
+  }
+  std::atomic<bool> run{true};
+  std::thread sim([&] {
+    while (run) {
+      robot.service(ciid::hw::monotonic_ns());
+      std::this_thread::sleep_for(50us);
+    }
+  });
+
+  CanIo io(cfg);
+  JointHoldController ctrl(std::vector<double>(3, 20.0), std::vector<double>(3, 1.0));
+  CoreSettings cs = make_core_settings(cfg);
+  cs.thresholds.state_deadline_ns = 1'000'000'000;  // the guest's timing is loose
+  DaemonCore core(cs, io, ctrl);
+  auto tick = [&] {
+    core.step(monotonic_now_ns());
+    std::this_thread::sleep_for(1ms);
+  };
+  for (int i = 0; i < 20; ++i) tick();
+  core.requests().post(Request::kActivate);
+  for (int i = 0; i < 20; ++i) tick();
+  ASSERT_EQ(core.mode(), Mode::kActive);
+
+  // What a controller sends when it leaves error-active (vcan has none: injected).
+  ciid::hw::CanBusOptions o;
+  o.interface = "vcan1";
+  o.receive_error_frames = false;
+  ciid::hw::CanBus inject(o);
+  ciid::hw::CanFrame e;
+  e.len = 8;
+  if (bus_off) {
+    e.id = CAN_ERR_FLAG | CAN_ERR_BUSOFF;
+  } else {
+    e.id = CAN_ERR_FLAG | CAN_ERR_CRTL;
+    e.data[1] = CAN_ERR_CRTL_TX_PASSIVE;
+  }
+  ASSERT_EQ(inject.write(e), ciid::hw::WriteStatus::ok);
+  int ticks = 0;
+  while (core.mode() == Mode::kActive && ticks < 100) {
+    tick();
+    ++ticks;
+  }
+  EXPECT_EQ(ticks, 1) << "vcan delivers the error frame at once: the next tick reads it";
+  EXPECT_EQ(core.mode(), bus_off ? Mode::kFault : Mode::kDamping);
+  EXPECT_TRUE(core.diagnostics().cause.has(bus_off ? FaultKind::kBusOff : FaultKind::kBusErrorPassive));
+  EXPECT_EQ(io.motors().bus_health(1).state,
+            bus_off ? ciid::hw::BusErrorState::bus_off : ciid::hw::BusErrorState::error_passive);
+
+  // The commands the drivers hold after the detecting tick (sent at its end; no tick runs while
+  // the drivers' thread services them), and again a few ticks into the damping.
+  std::this_thread::sleep_for(20ms);
+  for (int round = 0; round < 2; ++round) {
+    SCOPED_TRACE(round == 0 ? "the detecting tick" : "5 ticks later");
+    ASSERT_TRUE(core.diagnostics().motors_enabled) << "damping ended early";
+    for (std::size_t i = 0; i < 3; ++i) {
+      const auto& m = robot.motor(drv[i]);
+      const double g = cfg.motors[i].gear_ratio;
+      const bool latched = bus_off && i == 2;  // on vcan1
+      EXPECT_EQ(io.motors().health(i).faulted, latched) << i;
+      EXPECT_TRUE(m.enabled()) << i;
+      EXPECT_EQ(m.last_command().kp, 0.0) << i;
+      EXPECT_NEAR(m.last_command().kd, latched ? 0.0 : 3.0 / (g * g), 2e-3) << i;
+      EXPECT_NEAR(m.last_command().t, 0.0, 0.01) << i;
+      // Quantization: v_des = 0 encodes as ±0.016 rad/s (times kd up to 3), tau = 0 as ±0.0044.
+      EXPECT_NEAR(m.joint_torque(ciid::hw::monotonic_ns()), latched ? 0.0 : -3.0 * v0[i], 0.08) << i;
+    }
+    EXPECT_EQ(io.motors().lifecycle(), ciid::hw::Lifecycle::active) << "one bus must not zero the others";
+    for (int i = 0; i < 5; ++i) tick();
+  }
+
+  // Damping for damping_time_s from the detecting tick, then the disable, to every motor.
+  int damped = 6;
+  while (core.diagnostics().motors_enabled && damped < 200) {
+    tick();
+    ++damped;
+  }
+  EXPECT_EQ(damped, damping_ticks);
+  tick();
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_FALSE(robot.motor(drv[i]).enabled()) << i;
+  run = false;
+  sim.join();
+}
+
+INSTANTIATE_TEST_SUITE_P(BusOffAndErrorPassive, CanIoVcanBusFault, ::testing::Bool(),
+                         [](const auto& p) { return p.param ? "BusOff" : "ErrorPassive"; });

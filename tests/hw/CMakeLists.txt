@@ -3,6 +3,8 @@ ciid_add_test(NAME test_hw_mit_protocol SOURCES mit_protocol_test.cpp LIBS ciid:
 ciid_add_test(NAME test_hw_config SOURCES config_test.cpp LIBS ciid::hw)
 ciid_add_test(NAME test_hw_emulated_motor SOURCES emulated_motor_test.cpp LIBS ciid::hw ALLOC_COUNTER)
 ciid_add_test(NAME test_hw_can_bus SOURCES can_bus_test.cpp LIBS ciid::hw)
+# The bus scheduler's fault latches over socketpairs (make_motor_system_for_testing).
+ciid_add_test(NAME test_hw_mit_can_system SOURCES mit_can_system_test.cpp LIBS ciid::hw ALLOC_COUNTER)
 
 # SocketCAN integration tests. They need vcan0..vcan3, which this kind of host lacks, so the binary
 # is not registered test by test: the single CTest entry can_vm_suite runs it through

@@ -202,9 +202,14 @@ TEST(SimFaultCan, BusOffCutsTheDriversAndReachesTheHostErrorPassiveToo) {
   EXPECT_EQ(rig.sys().bus_health(1).state, BusErrorState::error_active);
   paced(1);  // tick 51: the error frame is written at the edge and read by the host's collect
   EXPECT_EQ(rig.sys().bus_health(1).state, BusErrorState::bus_off);
-  EXPECT_EQ(rig.sys().lifecycle(), ciid::hw::Lifecycle::fault) << "hw faults the motors of a bus-off bus";
+  // hw latches the bus-off bus's motors at once, and only them: the other buses keep their commands.
+  EXPECT_TRUE(rig.sys().health(2).faulted && rig.sys().health(3).faulted);
+  EXPECT_FALSE(rig.sys().health(0).faulted || rig.sys().health(4).faulted);
+  EXPECT_EQ(rig.sys().lifecycle(), ciid::hw::Lifecycle::active) << "one bus-off bus must not stop the others";
   const std::uint64_t got2 = rig.driver(2).commands_received();
   paced(190);  // ticks 52..241: > 0.1 s of wall clock without a frame on vcan1
+  // Its motors silent for fault_after_misses ticks in a row: the system-wide latch (backstop).
+  EXPECT_EQ(rig.sys().lifecycle(), ciid::hw::Lifecycle::fault);
   EXPECT_EQ(rig.driver(2).commands_received(), got2) << "no frame reaches a bus-off bus's drivers";
   const std::int64_t now = ciid::hw::monotonic_ns();
   EXPECT_TRUE(rig.driver(2).timed_out(now));

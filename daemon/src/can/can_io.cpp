@@ -128,6 +128,14 @@ void CanIo::read(std::int64_t now_ns, RobotState& s) noexcept {
   }
 }
 
+bool CanIo::hw_latched() const noexcept {
+  // The system-wide latch (a motor silent past hw_fault_after_misses) or a bus-off bus's motors.
+  if (sys_->lifecycle() == hw::Lifecycle::fault) return true;
+  for (std::size_t i = 0; i < sys_->motor_count(); ++i)
+    if (sys_->health(i).faulted) return true;
+  return false;
+}
+
 void CanIo::write(std::span<const JointCommand> c, bool enable, Mode) noexcept {
   const auto deadline =
       lockstep_ ? at(monotonic_now_ns() + enable_timeout_ns_) : at(now_ns_ + reply_timeout_ns_);
@@ -142,9 +150,10 @@ void CanIo::write(std::span<const JointCommand> c, bool enable, Mode) noexcept {
     sys_->disable(deadline);
     motors_on_ = false;
   }
-  if (!enable && sys_->lifecycle() == hw::Lifecycle::fault) {
+  if (!enable && hw_latched()) {
     // The daemon's state machine holds the fault now (motors off until reset + activate); the
-    // driver layer goes back to inactive so state keeps flowing.
+    // driver layer goes back to inactive so state keeps flowing, and a bus that stays bus-off
+    // latches its motors again at the next exchange.
     sys_->clear_faults();
   }
   for (std::size_t i = 0; i < index_.size(); ++i) {

@@ -5,7 +5,9 @@
 // the filtered commands and sends them at once, so a command is computed on a state at most one
 // tick old and leaves within the same tick. Enabling and disabling follow the state machine's
 // motors_enabled (enter/exit motor mode, bounded waits). Bus-off / error-passive come from the
-// bus health. The joint↔motor map is the daemon configuration's `motors` list.
+// bus health (any bus: the daemon's fault); ciid::hw latches only a bus-off bus's motors, so the
+// motors of the other buses get the fault's damping and then the disable. The joint↔motor map is
+// the daemon configuration's `motors` list.
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -46,6 +48,8 @@ class CanIo final : public RobotIo {
   std::uint64_t enable_failures() const noexcept { return enable_failures_; }
 
  private:
+  bool hw_latched() const noexcept;  // any fault latched in ciid::hw (cleared once motors are off)
+
   std::unique_ptr<hw::MotorSystem> sys_;
   std::vector<std::size_t> index_;  // daemon motor i -> hw motor
   std::int64_t reply_timeout_ns_;

@@ -4,14 +4,19 @@
 //   construction = configure (opens buses, may throw ConfigError)
 //   inactive: state is read every exchange, motors get zero-torque commands whatever was set
 //   active (after enable()): the commands set with set_command() go out
-//   fault (a motor missed fault_after_misses replies in a row, or its bus went bus-off): zero-torque
-//     commands to every motor until clear_faults() (back to inactive; enable() again to command).
+//   fault (a motor missed fault_after_misses replies in a row): zero-torque commands to every
+//     motor until clear_faults() (back to inactive; enable() again to command).
+// A bus that goes bus-off latches only its own motors (MotorHealth::faulted: zero torque to them,
+// exchanges report ExchangeStatus::fault) until clear_faults(); the motors of the other buses keep
+// getting their commands, so a caller can still damp and then disable them. If the bus-off bus's
+// motors then stay silent, the miss latch above follows after fault_after_misses ticks.
 // All methods except construction are real-time safe: no allocation, no lock, no blocking call;
 // the ones that wait do so with ppoll() bounded by the absolute deadline given.
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "ciid/hw/can_bus.hpp"
 #include "ciid/hw/config.hpp"
@@ -40,7 +45,7 @@ struct MotorHealth {
   std::uint64_t late_replies = 0;       // replies when none was awaited (after the deadline, extra)
   std::uint64_t rejected_commands = 0;  // non-finite commands replaced by zero torque
   std::uint64_t tx_failures = 0;        // frames that could not be queued
-  bool faulted = false;                 // latched until clear_faults()
+  bool faulted = false;                 // latched until clear_faults(): misses or bus-off
 };
 
 struct BusHealth {
@@ -91,6 +96,10 @@ class MotorSystem {
 
 // Configure time: opens every bus of `cfg` (throws ConfigError naming the file and bus).
 std::unique_ptr<MotorSystem> make_motor_system(const HwConfig& cfg);
+// Test seam: runs on `buses` (one per cfg.buses entry, in order, e.g. CanBus::adopt_for_testing
+// on socketpairs, so the scheduler is testable without SocketCAN) instead of opening cfg's
+// interfaces. Throws ConfigError when the counts differ.
+std::unique_ptr<MotorSystem> make_motor_system_for_testing(const HwConfig& cfg, std::vector<CanBus> buses);
 
 const char* to_string(Lifecycle l) noexcept;
 
