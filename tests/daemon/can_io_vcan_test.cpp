@@ -261,8 +261,9 @@ TEST_P(CanIoVcanBusFault, OnlyTheFaultedBusIsLatchedTheOthersAreDampedThenDisabl
     for (int i = 0; i < 5; ++i) tick();
   }
 
-  // Damping for damping_time_s from the detecting tick, then the disable, to every motor.
-  int damped = 6;
+  // Damping for damping_time_s from the detecting tick (50 ticks: it and the next 49), then the
+  // disable, to every motor, on the 50th tick after it. 10 of those ran above.
+  int damped = 10;
   while (core.diagnostics().motors_enabled && damped < 200) {
     tick();
     ++damped;
