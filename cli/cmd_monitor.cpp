@@ -64,9 +64,10 @@ std::string render(const msg::Diagnostics& d, const tr::SubscriberCounters& c, d
   std::snprintf(line, sizeof line, "residual primal %.2e  dual %.2e  complementarity %.2e\n",
                 d.primal_residual(), d.dual_residual(), d.complementarity());
   o << line;
-  std::snprintf(line, sizeof line, "input    rejected %llu  lost %llu\n",
+  std::snprintf(line, sizeof line, "input    rejected %llu  lost %llu  listener exceptions %llu\n",
                 static_cast<unsigned long long>(d.samples_rejected()),
-                static_cast<unsigned long long>(d.samples_lost()));
+                static_cast<unsigned long long>(d.samples_lost()),
+                static_cast<unsigned long long>(d.listener_exceptions()));
   o << line;
   const std::uint32_t nc = std::min<std::uint32_t>(d.n_contacts(), msg::MAX_CONTACTS);
   o << "contacts " << nc << "\n";

@@ -154,6 +154,7 @@ json to_json(const msg::Diagnostics& s) {
           {"overruns", s.overruns()},
           {"samples_rejected", s.samples_rejected()},
           {"samples_lost", s.samples_lost()},
+          {"listener_exceptions", s.listener_exceptions()},
           {"rate_hz", s.rate_hz()},
           {"period_us",
            {{"mean", s.period_mean_us()},

@@ -9,7 +9,10 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <thread>
+
+#include <ciid_msgsPubSubTypes.h>
 
 #include "ciid/daemon/builtin.hpp"
 #include "ciid/daemon/loop_runner.hpp"
@@ -446,6 +449,57 @@ TEST(DdsIo, DiagnosticsCarrySolverAndLockstepCounters) {
   EXPECT_EQ(d.solve_time_p50_us(), 2000.0);
   EXPECT_EQ(d.solve_time_max_us(), 4000.0);
   EXPECT_EQ(d.mode(), msg::MODE_ACTIVATE);
+  EXPECT_EQ(d.listener_exceptions(), 0u);
+}
+
+namespace {
+std::atomic<bool> g_corrupt_mode{false};
+// A peer whose mode requests the CDR decoder refuses (the encapsulation header's first byte, 0 in
+// CDR, set): fastcdr throws on it inside the daemon's listener thread.
+struct CorruptingModeRequestType : msg::ModeRequestPubSubType {
+  bool serialize(void* data, eprosima::fastrtps::rtps::SerializedPayload_t* payload) override {
+    if (!msg::ModeRequestPubSubType::serialize(data, payload)) return false;
+    if (g_corrupt_mode) payload->data[0] = 0x7F;
+    return true;
+  }
+};
+}  // namespace
+
+TEST(DdsIo, AnUndecodableModeRequestIsCountedInDiagnosticsAndTheNextOneArrives) {
+  const std::string ns = "ciid_undecodable_test_" + std::to_string(getpid());
+  tr::Participant peer = fake_participant(ns);
+  peer.topic(tr::TopicOf<msg::ModeRequest>::spec, std::make_unique<CorruptingModeRequestType>());
+  tr::Publisher<msg::ModeRequest> mode_pub(peer);
+  tr::SubscriberOptions<msg::Diagnostics> so;
+  so.queue = true;
+  tr::Subscriber<msg::Diagnostics> diag(peer, so);
+  DdsIo io(options(ns, false));
+  ASSERT_TRUE(mode_pub.wait_for_matched(1, 10s));
+  ASSERT_TRUE(eventually([&] { return io.matched().mode >= 1 && diag.matched() >= 1; }, 10s));
+
+  g_corrupt_mode = true;
+  ASSERT_TRUE(mode_pub.write(request(msg::MODE_HOLD, tr::monotonic_ns())));
+  g_corrupt_mode = false;
+  DiagnosticsInput in;
+  msg::Diagnostics d{};
+  ASSERT_TRUE(eventually(
+      [&] {
+        io.publish_diagnostics(in);
+        while (diag.pop(d)) {
+          if (d.samples_rejected() == 1) return true;
+        }
+        return false;
+      },
+      10s))
+      << "the daemon is alive, but the sample was not counted";
+  EXPECT_EQ(d.listener_exceptions(), 0u) << "caught by the decoder, not by the listener's last resort";
+  EXPECT_EQ(io.listener_exceptions(), 0u);
+  EXPECT_EQ(io.poll_request(), Request::kNone);
+
+  ASSERT_TRUE(mode_pub.write(request(msg::MODE_ACTIVATE, tr::monotonic_ns())));
+  Request r = Request::kNone;
+  ASSERT_TRUE(eventually([&] { return (r = io.poll_request()) != Request::kNone; }, 10s));
+  EXPECT_EQ(r, Request::kActivate);
 }
 
 namespace {

@@ -8,6 +8,8 @@ ciid_add_test(NAME test_transport_validate SOURCES validate_test.cpp LIBS ciid::
 ciid_add_test(NAME test_transport_types SOURCES types_test.cpp LIBS ciid::transport)
 ciid_add_test(NAME test_transport_endpoints SOURCES endpoints_test.cpp LIBS ciid::transport ALLOC_COUNTER
               TIMEOUT 120 RESOURCE_LOCK dds_pid_domain)
+ciid_add_test(NAME test_transport_listener_exceptions SOURCES listener_exceptions_test.cpp LIBS ciid::transport
+              TIMEOUT 120 RESOURCE_LOCK dds_pid_domain)
 ciid_add_test(NAME test_transport_loopback SOURCES loopback_test.cpp LIBS ciid::transport TIMEOUT 120 RESOURCE_LOCK dds_pid_domain)
 target_compile_definitions(test_transport_loopback PRIVATE TRANSPORT_PEER="$<TARGET_FILE:transport_peer>")
 add_dependencies(test_transport_loopback transport_peer)

@@ -34,12 +34,41 @@ namespace dds = eprosima::fastdds::dds;
 
 namespace {
 
+// Set by CheckedType::deserialize when a payload could not be decoded; the listener clears it
+// before each take and reads it right after (deserialization runs inside take_next_sample(), on
+// the listener's own thread).
+thread_local bool t_undecodable = false;
+
+// The generated type support, with a decoder that never throws. Fast DDS calls deserialize()
+// inside take_next_sample() on its listener threads. The generated code catches only a short
+// payload (it returns false; take_next_sample() then fails and the sample has left the history);
+// any other decoder exception (fastcdr throws BadParamException for a bad encapsulation header)
+// leaves take_next_sample(), and the reader then delivered nothing more (most likely the sample
+// stays at the head of the history; tests/transport/listener_exceptions_test.cpp). Here both
+// become a false return flagged in t_undecodable, and the listener counts and skips them.
+template <class Generated>
+struct CheckedType final : Generated {
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    bool ok = false;
+    try {
+      ok = Generated::deserialize(payload, data);
+    } catch (...) {
+      ok = false;
+    }
+    if (!ok) t_undecodable = true;
+    return ok;
+  }
+};
+
+// Undecodable samples one on_data_available call takes at most before it returns.
+constexpr std::size_t kMaxUndecodablePerCall = 64;
+
 template <class T>
 struct TypeOf;
-#define CIID_TYPE(T)                   \
-  template <>                          \
-  struct TypeOf<msg::T> {              \
-    using PubSub = msg::T##PubSubType; \
+#define CIID_TYPE(T)                                \
+  template <>                                       \
+  struct TypeOf<msg::T> {                           \
+    using PubSub = CheckedType<msg::T##PubSubType>; \
   };
 CIID_TYPE(RobotState)
 CIID_TYPE(BaseStateStamped)
@@ -191,10 +220,13 @@ struct Publisher<T>::Impl : dds::DataWriterListener {
       if (stop.load(std::memory_order_acquire)) return;
     }
   }
-  void on_publication_matched(dds::DataWriter*, const dds::PublicationMatchedStatus& s) override {
+  // Listener callbacks run on Fast DDS's threads, where an exception would end the process: the
+  // status ones only store a number (noexcept), on_data_available catches.
+  void on_publication_matched(dds::DataWriter*, const dds::PublicationMatchedStatus& s) noexcept override {
     matched.store(static_cast<std::uint32_t>(s.current_count), std::memory_order_relaxed);
   }
-  void on_offered_deadline_missed(dds::DataWriter*, const dds::OfferedDeadlineMissedStatus& s) override {
+  void on_offered_deadline_missed(dds::DataWriter*,
+                                  const dds::OfferedDeadlineMissedStatus& s) noexcept override {
     deadline_missed.store(static_cast<std::uint64_t>(s.total_count), std::memory_order_relaxed);
   }
 };
@@ -316,39 +348,63 @@ struct Subscriber<T>::Impl : dds::DataReaderListener {
   dds::InstanceHandle_t last_writer{};
 
   std::atomic<std::uint64_t> received{0}, accepted{0}, lost{0}, restarts{0}, dds_lost{0}, queue_dropped{0},
-      deadline_missed{0}, liveliness_lost{0}, incompatible{0}, last_accept_ns{0};
+      deadline_missed{0}, liveliness_lost{0}, incompatible{0}, undecodable{0}, listener_exceptions{0},
+      last_accept_ns{0};
   std::atomic<std::uint64_t> rejected_by[kRejectKinds] = {};
   std::atomic<std::uint8_t> last_reject{0};
   std::atomic<std::uint32_t> matched{0}, alive{0};
   std::atomic<bool> any{false};
   std::atomic<bool> closing{false};  // the destructor runs: a lossless listener stops waiting
 
-  void on_data_available(dds::DataReader* r) override {
-    std::lock_guard lock(listener_mutex);
-    dds::SampleInfo info;
-    while (rc_ok(r->take_next_sample(&scratch, &info))) {
-      if (!info.valid_data) continue;
-      bump(received);
-      track_sequence(info.publication_handle, scratch.header().seq());
-      const Reject why = options.validator ? options.validator(scratch) : validate(scratch, options.limits);
-      if (why != Reject::none) {
-        bump(rejected_by[static_cast<std::size_t>(why)]);
-        last_reject.store(static_cast<std::uint8_t>(why), std::memory_order_relaxed);
-        continue;
+  // Runs on a Fast DDS thread: nothing may escape (it would terminate the process). A sample
+  // whose handling throws (validator, on_sample, ...) is dropped and counted, and the next one is
+  // taken; an exception from Fast DDS itself ends this call (counted) and the next call goes on.
+  void on_data_available(dds::DataReader* r) noexcept override {
+    try {
+      std::lock_guard lock(listener_mutex);
+      dds::SampleInfo info;
+      // Bounded: should Fast DDS ever keep a sample it could not decode, this must not spin on it.
+      for (std::size_t undecoded = 0; undecoded < kMaxUndecodablePerCall;) {
+        t_undecodable = false;
+        const bool took = rc_ok(r->take_next_sample(&scratch, &info));
+        if (t_undecodable) {  // the take reports an error then; the sample has left the history
+          bump(undecodable);
+          ++undecoded;
+          continue;
+        }
+        if (!took) break;
+        if (!info.valid_data) continue;
+        try {
+          handle(info);
+        } catch (...) {
+          bump(listener_exceptions);
+        }
       }
-      latest.write(scratch);
-      if (queue && !queue->push(scratch)) {
-        // Lossless: wait for the consumer (this is the back-pressure), until the destructor.
-        bool in = false;
-        while (options.lossless && !closing.load(std::memory_order_acquire) && !(in = queue->push(scratch)))
-          std::this_thread::sleep_for(std::chrono::milliseconds(1));
-        if (!in) bump(queue_dropped);
-      }
-      last_accept_ns.store(monotonic_ns(), std::memory_order_relaxed);
-      any.store(true, std::memory_order_release);
-      bump(accepted);  // last: wait_for_accepted() then sees the sample in the buffers
-      if (options.on_sample) options.on_sample(scratch);
+    } catch (...) {
+      bump(listener_exceptions);
     }
+  }
+  void handle(const dds::SampleInfo& info) {
+    bump(received);
+    track_sequence(info.publication_handle, scratch.header().seq());
+    const Reject why = options.validator ? options.validator(scratch) : validate(scratch, options.limits);
+    if (why != Reject::none) {
+      bump(rejected_by[static_cast<std::size_t>(why)]);
+      last_reject.store(static_cast<std::uint8_t>(why), std::memory_order_relaxed);
+      return;
+    }
+    latest.write(scratch);
+    if (queue && !queue->push(scratch)) {
+      // Lossless: wait for the consumer (this is the back-pressure), until the destructor.
+      bool in = false;
+      while (options.lossless && !closing.load(std::memory_order_acquire) && !(in = queue->push(scratch)))
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      if (!in) bump(queue_dropped);
+    }
+    last_accept_ns.store(monotonic_ns(), std::memory_order_relaxed);
+    any.store(true, std::memory_order_release);
+    bump(accepted);  // last: wait_for_accepted() then sees the sample in the buffers
+    if (options.on_sample) options.on_sample(scratch);
   }
   void track_sequence(const dds::InstanceHandle_t& writer, std::uint64_t seq) {
     if (have_seq && writer == last_writer) {
@@ -361,22 +417,23 @@ struct Subscriber<T>::Impl : dds::DataReaderListener {
     last_seq = seq;
     last_writer = writer;
   }
-  void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& s) override {
+  void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& s) noexcept override {
     matched.store(static_cast<std::uint32_t>(s.current_count), std::memory_order_relaxed);
   }
-  void on_liveliness_changed(dds::DataReader*, const dds::LivelinessChangedStatus& s) override {
+  void on_liveliness_changed(dds::DataReader*, const dds::LivelinessChangedStatus& s) noexcept override {
     alive.store(static_cast<std::uint32_t>(s.alive_count), std::memory_order_relaxed);
     if (s.not_alive_count_change > 0)
       bump(liveliness_lost, static_cast<std::uint64_t>(s.not_alive_count_change));
   }
-  void on_requested_deadline_missed(dds::DataReader*, const dds::RequestedDeadlineMissedStatus& s) override {
+  void on_requested_deadline_missed(dds::DataReader*,
+                                    const dds::RequestedDeadlineMissedStatus& s) noexcept override {
     deadline_missed.store(static_cast<std::uint64_t>(s.total_count), std::memory_order_relaxed);
   }
-  void on_sample_lost(dds::DataReader*, const dds::SampleLostStatus& s) override {
+  void on_sample_lost(dds::DataReader*, const dds::SampleLostStatus& s) noexcept override {
     dds_lost.store(static_cast<std::uint64_t>(s.total_count), std::memory_order_relaxed);
   }
   void on_requested_incompatible_qos(dds::DataReader*,
-                                     const dds::RequestedIncompatibleQosStatus& s) override {
+                                     const dds::RequestedIncompatibleQosStatus& s) noexcept override {
     incompatible.store(static_cast<std::uint64_t>(s.total_count), std::memory_order_relaxed);
   }
 };
@@ -457,6 +514,8 @@ SubscriberCounters Subscriber<T>::counters() const noexcept {
   c.deadline_missed = load(d.deadline_missed);
   c.liveliness_lost = load(d.liveliness_lost);
   c.incompatible = load(d.incompatible);
+  c.undecodable = load(d.undecodable);
+  c.listener_exceptions = load(d.listener_exceptions);
   c.alive_writers = d.alive.load(std::memory_order_relaxed);
   c.matched = d.matched.load(std::memory_order_relaxed);
   c.last_reject = static_cast<Reject>(d.last_reject.load(std::memory_order_relaxed));

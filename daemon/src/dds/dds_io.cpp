@@ -548,7 +548,9 @@ void DdsIo::publish_diagnostics(const DiagnosticsInput& in) noexcept {
   const auto sc = d.state ? d.state->counters() : d.base->counters();
   const auto tc = d.targets.counters();
   const auto sched = d.schedule->counters();
-  m.samples_rejected(sc.rejected + tc.rejected + sched.rejected);
+  const auto mc = d.mode.counters();
+  m.samples_rejected(sc.rejected + tc.rejected + sched.rejected + sc.undecodable + tc.undecodable +
+                     sched.undecodable + mc.undecodable);
   m.samples_lost(sc.lost);
   m.controller_failures(in.core.controller_failures);
   m.targets_accepted(in.core.targets_accepted);
@@ -556,6 +558,8 @@ void DdsIo::publish_diagnostics(const DiagnosticsInput& in) noexcept {
   m.lockstep_timeouts(in.lockstep_timeouts + d.wait_timeouts.load(std::memory_order_relaxed));
   m.targets_dropped(d.dropped.load(std::memory_order_relaxed));
   m.targets_late(d.late.load(std::memory_order_relaxed));
+  m.listener_exceptions(sc.listener_exceptions + tc.listener_exceptions + sched.listener_exceptions +
+                        mc.listener_exceptions);
   m.lockstep(in.lockstep ? 1u : 0u);
   m.rate_hz(in.rate_hz);
   m.wakeup_latency_p50_us(us(in.wake.p50_ns));
@@ -608,6 +612,12 @@ std::uint32_t DdsIo::command_readers_matched() const noexcept {
 }
 std::uint64_t DdsIo::samples_rejected() const noexcept {
   return impl_->state ? impl_->state->counters().rejected : impl_->base->counters().rejected;
+}
+std::uint64_t DdsIo::listener_exceptions() const noexcept {
+  const Impl& d = *impl_;
+  const auto sync = d.state ? d.state->counters() : d.base->counters();
+  return sync.listener_exceptions + d.mode.counters().listener_exceptions +
+         d.targets.counters().listener_exceptions + d.schedule->counters().listener_exceptions;
 }
 std::uint64_t DdsIo::targets_rejected_by_transport() const noexcept {
   return impl_->targets.counters().rejected + impl_->schedule->counters().rejected;

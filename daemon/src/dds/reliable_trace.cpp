@@ -70,7 +70,8 @@ constexpr std::int64_t kTeardownAckWaitNs = 2'000'000'000;
 
 struct ReliableTraceWriter::Listener : dds::DataWriterListener {
   std::atomic<std::uint32_t> matched{0};
-  void on_publication_matched(dds::DataWriter*, const dds::PublicationMatchedStatus& s) override {
+  // Runs on a Fast DDS thread: stores a number, nothing can throw.
+  void on_publication_matched(dds::DataWriter*, const dds::PublicationMatchedStatus& s) noexcept override {
     matched.store(static_cast<std::uint32_t>(s.current_count), std::memory_order_relaxed);
   }
 };

@@ -131,6 +131,8 @@ class DdsIo final : public RobotIo, public LockstepSync {
   DdsMatched matched() const noexcept;
   std::uint64_t samples_rejected() const noexcept;
   std::uint64_t targets_rejected_by_transport() const noexcept;
+  // Listener callbacks of the daemon's DDS readers that threw (caught there, sample dropped).
+  std::uint64_t listener_exceptions() const noexcept;
   // Scheduled targets (RT-safe reads of loop-thread counters, exact once the loop stopped).
   std::uint64_t targets_dropped() const noexcept;       // queue or handoff full
   std::uint64_t targets_late() const noexcept;          // arrived after their tick

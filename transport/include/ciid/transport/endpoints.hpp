@@ -46,6 +46,8 @@ struct SubscriberCounters {
   std::uint64_t deadline_missed = 0;             // requested deadline missed (stream topics)
   std::uint64_t liveliness_lost = 0;             // times a matched writer stopped asserting liveliness
   std::uint64_t incompatible = 0;                // writers found whose QoS this reader cannot match
+  std::uint64_t undecodable = 0;                 // payloads the CDR decoder refused: dropped
+  std::uint64_t listener_exceptions = 0;         // exceptions caught on the listener thread
   std::uint32_t alive_writers = 0;               // writers currently alive
   std::uint32_t matched = 0;                     // writers currently matched
   Reject last_reject = Reject::none;
@@ -62,11 +64,13 @@ template <class T>
 struct SubscriberOptions {
   std::optional<TopicSpec> topic{};  // default: TopicOf<T>::spec
   Limits limits{};                   // for the default validator
-  // Replaces validate(sample, limits). Runs on the listener thread (need not be RT-safe).
+  // Replaces validate(sample, limits). Runs on the listener thread (need not be RT-safe). If it
+  // throws, the sample is dropped and counted (counters().listener_exceptions).
   std::function<Reject(const T&)> validator{};
   // Also keep every accepted sample in a FIFO of kQueueCapacity for pop() (recording tools).
   bool queue = false;
-  // Called on the listener thread with each accepted sample (tools; not for the loop).
+  // Called on the listener thread with each accepted sample (tools; not for the loop). If it
+  // throws, that is counted (counters().listener_exceptions); the sample is in the buffers already.
   std::function<void(const T&)> on_sample{};
   // Every sample of a reliable writer, in order, none lost to a slow consumer (recorders of the
   // lockstep trace): a RELIABLE, KEEP_ALL reader (kLosslessHistory), and with `queue` the
