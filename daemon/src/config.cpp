@@ -353,12 +353,13 @@ DaemonConfig parse_config(const YAML::Node& root, const std::filesystem::path& f
   c.loop.stack_prefault_bytes = std::size_t{kb} * 1024;
 
   const YAML::Node dds = root["dds"];
-  r.only_keys(dds, "dds", {"domain", "profile", "namespace"});
+  r.only_keys(dds, "dds", {"domain", "profile", "namespace", "data_sharing"});
   c.dds.domain = r.get<int>(dds, "dds", "domain", 0);
   if (c.dds.domain < 0 || c.dds.domain > 232)
     r.fail("dds.domain", dds["domain"], "DDS domain id must be 0..232");
   c.dds.profile = resolve(file, r.get<std::string>(dds, "dds", "profile", ""));
   c.dds.ns = r.get<std::string>(dds, "dds", "namespace", "");
+  c.dds.data_sharing = r.get<bool>(dds, "dds", "data_sharing", false);
 
   const YAML::Node motors = root["motors"];
   if (!motors.IsDefined() || !motors.IsSequence() || motors.size() == 0)
@@ -484,7 +485,8 @@ std::string summarize(const DaemonConfig& c) {
      << (c.loop.require_realtime ? ", real-time required" : "")
      << (c.loop.lock_memory ? ", memory locked" : "") << "\n"
      << "  dds domain " << c.dds.domain << ", namespace '" << c.dds.ns << "'"
-     << (c.dds.profile.empty() ? std::string() : ", profile " + c.dds.profile.string()) << "\n"
+     << (c.dds.profile.empty() ? std::string() : ", profile " + c.dds.profile.string())
+     << (c.dds.data_sharing ? ", data-sharing on" : ", data-sharing off") << "\n"
      << "  safety: damping " << c.safety.damping_time_s << " s, motor silent "
      << c.safety.thresholds.motor_silent_ticks << " ticks, state deadline "
      << c.safety.thresholds.state_deadline_ns / 1e6 << " ms, solver failure "

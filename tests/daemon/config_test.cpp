@@ -57,6 +57,11 @@ TEST(DaemonConfig, MinimalLoopbackWithDefaultsAndGearScaling) {
   // 2 s of damping at 1 kHz.
   EXPECT_EQ(c.safety.state_machine.damping_ticks, 2000u);
   EXPECT_EQ(c.safety.state_machine.policy.of(FaultKind::kTargetLost), Reaction::kHold);
+  // The daemon's DDS endpoints leave data-sharing off unless asked (DdsConfig::data_sharing).
+  EXPECT_FALSE(c.dds.data_sharing);
+  YAML::Node on = tree(kMinimal);
+  apply_override(on, "dds.data_sharing=true");
+  EXPECT_TRUE(parse_config(on, "robot.yaml").dds.data_sharing);
 }
 
 TEST(DaemonConfig, OverridesSetAnyKeyIncludingListEntriesAndNewKeys) {
@@ -136,6 +141,7 @@ TEST(DaemonConfig, EveryErrorNamesFileKeyAndReason) {
                "ignore, hold, damp, fault");
   expect_error(with("shutdown.timeout_s=0.5"), "shutdown.timeout_s", "damping");
   expect_error(with("dds.domain=300"), "dds.domain", "0..232");
+  expect_error(with("dds.data_sharing=sometimes"), "dds.data_sharing", "expected a boolean");
   expect_error(with("io.mode=dds"), "robot.model", "required key is missing");
   expect_error(with("robot.model=/nonexistent/robot.urdf"), "robot.model", "file not found");
   expect_error(tree("io: {mode: loopback}\n"), "motors", "non-empty list");

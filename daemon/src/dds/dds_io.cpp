@@ -27,6 +27,7 @@ DdsIoOptions dds_io_options(const DaemonConfig& c) {
   o.domain = static_cast<std::uint32_t>(c.dds.domain);
   o.profile_file = c.dds.profile.string();
   o.ns = c.dds.ns;
+  o.data_sharing = c.dds.data_sharing;
   o.joints = c.motors.size();
   for (const auto& m : c.motors) o.limits.push_back(m.command);
   o.joint_io = c.io != IoMode::kCan;
@@ -184,6 +185,7 @@ struct DdsIo::Impl {
     p.domain = o.domain;
     p.profile_file = o.profile_file;
     p.ns = o.ns;
+    p.data_sharing = o.data_sharing;
     p.name = "ciidd";
     return p;
   }

@@ -50,6 +50,11 @@ struct DdsConfig {
   int domain = 0;
   std::filesystem::path profile;  // Fast DDS XML profile; empty: built-in SHM + 127.0.0.1 profile
   std::string ns;                 // topic namespace: rt/<ns>/ciid/... (empty: rt/ciid/...)
+  // Fast DDS data-sharing on the daemon's endpoints (off: the SHM transport carries everything).
+  // Off by default: a data-sharing reader runs a Fast DDS thread that terminates the process when
+  // a peer died holding the shared notification mutex (docs/daemon.md), and no catch of ours can
+  // reach it; the cost is about 20 µs per round trip.
+  bool data_sharing = false;
 };
 
 struct CanIoConfig {

@@ -37,8 +37,9 @@ namespace ciid::daemon {
 
 struct DdsIoOptions {
   std::uint32_t domain = 0;
-  std::string profile_file;  // empty: the transport's built-in SHM + 127.0.0.1 profile
-  std::string ns;            // topic namespace
+  std::string profile_file;   // empty: the transport's built-in SHM + 127.0.0.1 profile
+  std::string ns;             // topic namespace
+  bool data_sharing = false;  // DdsConfig::data_sharing
   std::size_t joints = 0;
   std::vector<CommandLimits> limits;  // joint limits, also the bounds incoming samples must respect
   bool joint_io = true;               // false (can mode): no state/command topics, base_state instead
