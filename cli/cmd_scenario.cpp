@@ -179,6 +179,8 @@ std::uint32_t task_kind(control::TaskType t) {
       return msg::TASK_POSTURE;
     case control::TaskType::kContactForce:
       return msg::TASK_CONTACT_FORCE;
+    case control::TaskType::kContactVelocity:
+      return msg::TASK_CONTACT_VELOCITY;
   }
   return msg::TASK_NONE;
 }

@@ -38,7 +38,8 @@ const std::map<std::string, std::uint32_t>& kinds() {
                                                          {"base-pose", msg::TASK_BASE_POSE},
                                                          {"com", msg::TASK_COM},
                                                          {"posture", msg::TASK_POSTURE},
-                                                         {"force", msg::TASK_CONTACT_FORCE}};
+                                                         {"force", msg::TASK_CONTACT_FORCE},
+                                                         {"contact-velocity", msg::TASK_CONTACT_VELOCITY}};
   return k;
 }
 

@@ -58,3 +58,11 @@ tasks:
           FR_hip_joint: 0.0, FR_thigh_joint: 0.8, FR_calf_joint: -1.5,
           RL_hip_joint: 0.0, RL_thigh_joint: 0.8, RL_calf_joint: -1.5,
           RR_hip_joint: 0.0, RR_thigh_joint: 0.8, RR_calf_joint: -1.5}
+  # The feet's contact velocity (docs/controller.md, "Contact velocity"): zero while they stick, so
+  # it costs nothing there; a foot that slides, or hovers within the margin (brought down at
+  # kp * gap), costs. Off here (weight 0): the jump scenario turns it on after touchdown.
+  - name: stance
+    type: contact_velocity
+    links: [FL_foot, FR_foot, RL_foot, RR_foot]
+    weight: [0, 0, 0]
+    kp: 10

@@ -15,6 +15,12 @@ parameters:
   flight_posture_weight: 100.0
   land_sink: 0.03      # m, the height target at touchdown is this far below standing
   land_posture_weight: 30.0  # posture weight scale after touchdown (brings every foot down)
+  # After touchdown the `stance` task (contact_velocity): a foot within the contact margin but above
+  # the ground is asked down at kp * gap (weight on the normal axis: 1-5 measured to re-make all
+  # four on the CAN path, 10 and 30 not); the tangential (no-slip) weight is 0: with 1-300 the
+  # landed robot tipped over (docs/scenarios.md).
+  stance_slip_weight: 0.0
+  stance_down_weight: 3.0
   mu: 0.8              # ground friction (the controller's model and the simulator's)
 
 environment:
@@ -30,6 +36,7 @@ controller:
   # but here predicted sliding feet and lost one as soon as the base target moved.
   set:
     solver: {max_iter: 2000, eps_abs: 1.0e-10, eps_rel: 1.0e-10}
+    tasks.stance.weight: [$stance_slip_weight, $stance_slip_weight, $stance_down_weight]
   # Over CAN (`--can`) the joint state is the MIT replies': 16-bit position over ±12.5 rad, i.e.
   # 2.5e-4 rad at the hip and thigh (gear 1.5; 1.5e-4 at the calf), one tick old. Taken as is, the
   # quantized position puts the feet's gaps off by tens of µm, which the one-tick contact model
@@ -66,6 +73,8 @@ daemon:
 script:
   - name: stand
     duration: 0.2
+    tasks:
+      stance: {weight: 0.0, ramp: 0.0}   # on from touchdown only: the push must lift the feet
   - name: crouch
     duration: 0.25
     tasks:
@@ -89,6 +98,7 @@ script:
       base: {weight: 1.0, move: [0.0, 0.0, $land_sink], ramp: 0.0}
       base_orientation: {weight: 1.0, ramp: 0.1}
       posture: {weight: $land_posture_weight, ramp: 0.1}
+      stance: {weight: 1.0, ramp: 0.0}
   - name: hold
     duration: 1.0
     expect: stick

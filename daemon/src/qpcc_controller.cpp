@@ -30,6 +30,8 @@ TaskKind kind_of(control::TaskType t) noexcept {
       return TaskKind::kPosture;
     case control::TaskType::kContactForce:
       return TaskKind::kContactForce;
+    case control::TaskType::kContactVelocity:
+      return TaskKind::kContactVelocity;
   }
   return TaskKind::kNone;
 }
@@ -213,6 +215,8 @@ bool QpccController::convert(const TaskTargetInput& in, std::size_t task,
     case TaskKind::kContactForce:
       out.force = Eigen::Vector3d(in.force[0], in.force[1], in.force[2]);
       break;
+    case TaskKind::kContactVelocity:
+      break;  // the weight only
     case TaskKind::kNone:
       return false;
   }
@@ -316,6 +320,8 @@ void QpccController::fill_report() noexcept {
       case control::TaskType::kContactForce:
         for (std::size_t k = 0; k < 3; ++k) tv[k] = x.force[static_cast<Eigen::Index>(k)];
         break;
+      case control::TaskType::kContactVelocity:
+        break;  // no target values
       case control::TaskType::kPosture:
         break;  // na values do not fit TASK_VALUES; q is in the trace
     }

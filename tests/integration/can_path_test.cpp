@@ -473,37 +473,42 @@ TEST(CanPathScenario, MeasureVariants) {
   }
 }
 
+// Lowest base height over the last `window` seconds of a run: contacts_remade counts every
+// simulator contact resting on the ground, so a robot lying on its base corners passes it (seen
+// while measuring this, base at 0.06 m); standing is at 0.333 m.
+namespace {
+double final_base_height(const scenario::Trace& tr, double window) {
+  const std::vector<double>& z = tr.col("base_z");
+  const auto n = static_cast<std::size_t>(std::lround(window / 1e-3));
+  return *std::min_element(z.end() - static_cast<std::ptrdiff_t>(std::min(n, z.size())), z.end());
+}
+}  // namespace
+
 // The Go2 jump on the CAN path (MIT quantization and replies one tick old, as over vcan): with
 // the scenario's controller.can_set (the estimate held in each position reading's cell, loaded
-// feet without normal velocity) every bound is met; the same run taking the readings as they are
-// lands on fewer than four feet (measured: none resting at the end).
-// Disabled: it passed with the solver of 7393b3b; after the qpcc mode-profile change of 3736e34
-// (a clipped breaking contact penalised as on its constraint) the can_set run re-makes 3 of
-// 4 contacts (landing orientation 0.131 rad, within its bound), with or without bcl_restart_ratio.
-// Why (session 7, trace by CIID_CAN_PATH_TRACE): not the landing. All four feet touch from 0.930 s;
-// in the hold 1-3 feet are predicted sliding on nearly every tick, FL and RR switch to break at
-// 1.896 s and FL rises above 1 mm at 1.974 s, inside the 0.2 s window. The feet slide because they
-// land wide: the hips are abducted +-0.77 rad at touchdown (nominal 0), driven out after lift-off by
-// the base-height task (the rest of the push phase, weight 100, the base above its target; then
-// the flight's weight 0.1 toward a target 0.13 m lower): moving leg mass up lowers the base
-// relative to the centre of mass. The posture task then pulls the feet in, and sliding them costs
-// only the Wc = 1e-3 contact term. No scenario or estimator setting tried (docs/scenarios.md, ~50
-// combinations, each on up to 4 jump variations) met every bound on the CAN data and on a --set variation
-// too; the exact-data jump passes by a similar margin. Stays open (#9).
-// With the sanding's gap settings added to can_set (contact.gap_stabilization 0.3, gap_observer)
-// this test passes (β 0.2 too; 0.5: 3 re-made), but in the guest over vcan the same can_set
-// re-made 3 and tilted the landing to 1.118 rad (0.137 without them), and jump_height 0.08 / 0.13,
-// mu 0.5 / 0.6 and land_sink 0.02 re-make 1-3 here: not shipped (measured session 7).
-TEST(CanPathScenario, DISABLED_Go2JumpWithinBoundsOnTheQuantizedOneTickOldState) {
+// feet without normal velocity) every bound is met, nominal and at jump_height 0.07, and the robot
+// stands at the end; the nominal run taking the readings as they are misses (measured: 3 feet
+// resting, landing orientation 0.170 rad).
+// Since session 8 the scenario's `stance` contact_velocity task brings a foot within the margin
+// down at kp * gap from touchdown on (docs/scenarios.md); without it the nominal run re-made 3.
+// Fragile still (measured session 8): mu 0.5 and jump_height 0.08 miss on the lagged data,
+// jump_height 0.13 everywhere (landing orientation), and a normal weight of 10 instead of 3
+// re-makes 2 on the quantized data.
+TEST(CanPathScenario, Go2JumpWithinBoundsOnTheQuantizedOneTickOldState) {
   const Variant can{true, true, true};
-  const ScenarioRun fixed = run_scenario("go2_jumping", {}, can, true);
-  report_scenario("go2_jumping (can_set)", can, fixed.summary);
-  expect_every_bound_met(fixed.summary);
-  EXPECT_GE(fixed.summary["metrics"]["contacts_broken_by_controller"]["value"].get<double>(), 4);
+  for (const std::vector<std::string>& sets :
+       {std::vector<std::string>{}, std::vector<std::string>{"jump_height=0.07"}}) {
+    const ScenarioRun fixed = run_scenario("go2_jumping", sets, can, true);
+    report_scenario(sets.empty() ? "go2_jumping (can_set)" : "go2_jumping (can_set, jump_height=0.07)", can,
+                    fixed.summary);
+    expect_every_bound_met(fixed.summary);
+    EXPECT_GE(fixed.summary["metrics"]["contacts_broken_by_controller"]["value"].get<double>(), 4);
+    EXPECT_EQ(fixed.summary["metrics"]["contacts_remade"]["value"].get<double>(), 4) << "the four feet";
+    EXPECT_GT(final_base_height(fixed.trace, 0.2), 0.28) << "standing";
+  }
   const ScenarioRun raw = run_scenario("go2_jumping", {}, can, false);
   report_scenario("go2_jumping (readings as they are)", can, raw.summary);
-  EXPECT_LT(raw.summary["metrics"]["contacts_remade"]["value"].get<double>(), 4)
-      << "the case the estimate fixes";
+  EXPECT_FALSE(raw.summary["passed"].get<bool>()) << "the case the estimate fixes";
 }
 
 // The sanding on the CAN path (MIT quantization and replies one tick old, as over vcan): with the

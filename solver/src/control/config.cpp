@@ -1,4 +1,5 @@
 // Controller YAML (configure time). Format: docs/controller.md; examples: configs/controllers/.
+#include <algorithm>
 #include <filesystem>
 #include <set>
 
@@ -65,7 +66,8 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
       {"base_pose", TaskType::kBasePose},
       {"com", TaskType::kCom},
       {"posture", TaskType::kPosture},
-      {"contact_force", TaskType::kContactForce}};
+      {"contact_force", TaskType::kContactForce},
+      {"contact_velocity", TaskType::kContactVelocity}};
   bool found = false;
   for (const auto& [name, tt] : kTypes)
     if (type == name) {
@@ -76,12 +78,14 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
     throw ConfigError(
         file, join_key(key, "type"),
         "unknown task type '" + type +
-            "' (frame_position, frame_orientation, frame_pose, base_pose, com, posture, contact_force)");
+            "' (frame_position, frame_orientation, frame_pose, base_pose, com, posture, contact_force, "
+            "contact_velocity)");
   std::set<std::string> allowed = {"name", "type", "weight", "mask", "kp", "kd", "target"};
   const bool frame_task = t.type == TaskType::kFramePosition || t.type == TaskType::kFrameOrientation ||
                           t.type == TaskType::kFramePose;
   if (frame_task) allowed.insert("frame");
   if (t.type == TaskType::kContactForce) allowed = {"name", "type", "weight", "links", "mode", "target"};
+  if (t.type == TaskType::kContactVelocity) allowed = {"name", "type", "weight", "links", "kp"};
   check_keys(n, file, key, allowed);
 
   switch (t.type) {
@@ -96,6 +100,9 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
       break;
     case TaskType::kPosture:
       t.dim = na;
+      break;
+    case TaskType::kContactVelocity:
+      t.dim = 3;  // per contact axis (t1, t2, n); the controller repeats them for every contact slot
       break;
     case TaskType::kContactForce: {
       const std::string mode = n["mode"] ? read_string(n["mode"], file, join_key(key, "mode")) : "normal";
@@ -122,7 +129,7 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
       if (model.frames[static_cast<std::size_t>(f)].parent_frame < 0) t.frame = f;
     t.frame_name = model.frames[static_cast<std::size_t>(t.frame)].name;
   }
-  if (t.type == TaskType::kContactForce) {
+  if (t.type == TaskType::kContactForce || t.type == TaskType::kContactVelocity) {
     const YAML::Node links = require(n, file, key, "links");
     if (!links.IsSequence() || links.size() == 0)
       throw ConfigError(file, join_key(key, "links"), "expected a non-empty list of link names");
@@ -142,7 +149,14 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
       t.weight[i] *= mask[i];
     }
   }
-  t.kp = read_axes(n["kp"], file, join_key(key, "kp"), t.dim, 0.0, "gain kp");
+  if (t.type == TaskType::kContactVelocity) {
+    // One gain [1/s]: a contact above the surface is asked to come down at kp * gap.
+    const double kp = n["kp"] ? read_double(n["kp"], file, join_key(key, "kp")) : 0.0;
+    if (!(kp >= 0.0) || !std::isfinite(kp)) throw ConfigError(file, join_key(key, "kp"), "must be >= 0");
+    t.kp = Eigen::Vector3d(0.0, 0.0, kp);
+  } else {
+    t.kp = read_axes(n["kp"], file, join_key(key, "kp"), t.dim, 0.0, "gain kp");
+  }
   t.kd = read_axes(n["kd"], file, join_key(key, "kd"), t.dim, 0.0, "gain kd");
 
   // Initial target.
@@ -342,6 +356,12 @@ Controller Controller::from_yaml(const std::string& file) {
     const std::string key = index_key("tasks", i);
     if (!tl[i].IsMap()) throw ConfigError(file, key, "expected a map");
     TaskSpec t = parse_task(tl[i], file, key, *model, na);
+    if (t.type == TaskType::kContactVelocity)
+      for (std::size_t l = 0; l < t.contact_frames.size(); ++l)
+        if (std::find(links.begin(), links.end(),
+                      model->frames[static_cast<std::size_t>(t.contact_frames[l])].name) == links.end())
+          throw ConfigError(file, index_key(join_key(key, "links"), l),
+                            "not one of contact.links (it would never have a contact)");
     if (!names.insert(t.name).second)
       throw ConfigError(file, join_key(key, "name"), "duplicate task name '" + t.name + "'");
     tasks.push_back(std::move(t));

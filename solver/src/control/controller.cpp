@@ -25,6 +25,8 @@ const char* to_string(TaskType t) noexcept {
       return "posture";
     case TaskType::kContactForce:
       return "contact_force";
+    case TaskType::kContactVelocity:
+      return "contact_velocity";
   }
   return "?";
 }
@@ -87,6 +89,17 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
       std::move(env), contact_settings, source);
   nc_ = contact_settings.max_contacts;
   contacts_ = contact_model_->make_set(nv_);
+
+  // A contact-velocity task has rows for every contact slot: its per-axis weights repeated.
+  for (TaskSpec& t : tasks_) {
+    if (t.type != TaskType::kContactVelocity || t.dim == 3 * nc_) continue;
+    if (t.weight.size() != 3 || t.kp.size() != 3)
+      throw ConfigError(source, "tasks." + t.name, "contact_velocity needs 3 weights and gains (t1, t2, n)");
+    t.weight = t.weight.replicate(nc_, 1).eval();
+    t.kp = t.kp.replicate(nc_, 1).eval();
+    t.kd = Eigen::VectorXd::Zero(3 * nc_);
+    t.dim = 3 * nc_;
+  }
 
   task_row_.clear();
   m_task_ = 0;
@@ -322,6 +335,7 @@ void Controller::hold(const State& state, Targets& targets) noexcept {
         }
         break;
       case TaskType::kContactForce:
+      case TaskType::kContactVelocity:
         break;
     }
   }
@@ -393,7 +407,28 @@ void Controller::build_tasks(const State& s, const Targets& targets) noexcept {
         break;
       }
       case TaskType::kContactForce:
+      case TaskType::kContactVelocity:
         break;
+    }
+    if (T.type == TaskType::kContactVelocity) {
+      // Rows of this tick's contact slots on the task's links, in each contact's basis (the
+      // contact Jacobian's rows t1, t2, n); unused slots are zero rows.
+      J.setZero();
+      r.setZero();
+      const auto& Jc = contacts_.jacobian();
+      for (int i = 0; i < contacts_.size() && 3 * i + 2 < T.dim; ++i) {
+        const int f = contacts_[i].frame;
+        if (std::find(T.contact_frames.begin(), T.contact_frames.end(), f) == T.contact_frames.end())
+          continue;
+        for (int k = 0; k < 3; ++k) {
+          const double w = std::sqrt(T.weight[3 * i + k] * x.weight_scale);
+          J.row(3 * i + k) = w * Jc.row(3 * i + k);
+        }
+        // Down at kp * gap while above the surface (the gap the contact row uses this tick).
+        r[3 * i + 2] =
+            -std::sqrt(T.weight[3 * i + 2] * x.weight_scale) * T.kp[3 * i + 2] * std::max(gap_[i], 0.0);
+      }
+      continue;
     }
     if (T.type == TaskType::kPosture) {
       for (int j = 0; j < na_; ++j) {

@@ -25,6 +25,7 @@ enum class TaskKind : std::uint32_t {
   kCom = 5,
   kPosture = 6,
   kContactForce = 7,
+  kContactVelocity = 8,
 };
 
 struct TaskTargetInput {

@@ -4,8 +4,11 @@
 // Every task contributes rows W^1/2 (J v+ - r) to the QPCC objective, in the impulse form
 //   r = J v + dt (a_des - Jdot v),   a_des = a_ff + Kp e + Kd (v_des - J v),
 // except contact-force tasks, whose rows are W^1/2 (S lambda_c - f_des dt) (S sums the impulses
-// of the task's contacts). 6D rows are ordered (linear x y z, angular x y z), world axes, at the
-// frame origin (the dynamics module's LOCAL_WORLD_ALIGNED convention).
+// of the task's contacts), and contact-velocity tasks, whose rows are W^1/2 (J_c v+ - (0, 0,
+// -kp max(gap, 0))) in each present contact's basis: a stance that does not slide, and a foot
+// hovering within the margin brought down at kp * gap instead of the contact row's gap / dt. 6D rows are
+// ordered (linear x y z, angular x y z), world axes, at the frame origin (the dynamics module's
+// LOCAL_WORLD_ALIGNED convention).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <string>
@@ -21,6 +24,7 @@ enum class TaskType {
   kCom,               // 3 rows: centre of mass
   kPosture,           // na rows: actuated joint positions
   kContactForce,      // 1 row (normal) or 3 rows (full, world axes): summed impulses on given links
+  kContactVelocity,   // 3 rows per contact slot (t1, t2, n): velocity v+ of the given links' contacts
 };
 const char* to_string(TaskType t) noexcept;
 
@@ -48,7 +52,7 @@ struct TaskSpec {
   Eigen::VectorXd weight;           // dim, >= 0 (selection mask already folded in)
   Eigen::VectorXd kp;               // dim, >= 0
   Eigen::VectorXd kd;               // dim, >= 0
-  std::vector<int> contact_frames;  // kContactForce: frames whose contacts are summed
+  std::vector<int> contact_frames;  // kContactForce / kContactVelocity: frames of the task's contacts
   bool full_force = false;          // kContactForce: 3 rows (world force) instead of the normal
   TaskTarget initial;               // target given in the YAML (make_targets starts from it)
 };
