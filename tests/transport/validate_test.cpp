@@ -152,6 +152,11 @@ TEST(Validate, TaskTargetsNamesKindsAndGains) {
   t.tasks()[2].kind(42);
   EXPECT_EQ(tr::validate(t, l), Reject::bad_enum);
   fresh();
+  t.tasks()[2].kind(msg::TASK_CONTACT_VELOCITY);  // the last kind: weight only
+  EXPECT_EQ(tr::validate(t, l), Reject::none);
+  t.tasks()[2].kind(msg::TASK_CONTACT_VELOCITY + 1);
+  EXPECT_EQ(tr::validate(t, l), Reject::bad_enum);
+  fresh();
   t.tasks()[2].force()[1] = kNaN;
   EXPECT_EQ(tr::validate(t, l), Reject::non_finite);
   fresh();
