@@ -143,13 +143,14 @@ TEST(ContactVelocityTask, ConfigErrorsNameTheKey) {
 }
 
 // Closed over the controller's own prediction from 1 mm up, as the gap-stabilization test's loop
-// (β 0.1), with the jump's setting (normal weight 10, kp 10): the task's rows are built every tick
+// (β 0.1), with the jump's setting (normal weight 3, kp 10): the task's rows are built every tick
 // without allocating, and every command is finite. Not asserted: that loop then keeps the landing.
 // Measured (session 8): with normal weight 0 or 0.1 the feet land and stay (gaps < 1e-5 m after
-// 500 ticks), with 1 they end up to 1 cm up, with 10 it diverges (open, docs/controller.md).
+// 500 ticks), with 1 they end up to 1 cm up, with 3 no foot is left within the margin, with 10 it
+// diverges (open, docs/controller.md; the jump runs the simulator as the plant, where 1-5 work).
 TEST(ContactVelocityTask, StepNeverAllocates) {
   Controller c =
-      go2_with_task({"FL_foot", "FR_foot", "RL_foot", "RR_foot"}, {0.0, 0.0, 10.0}, 10.0, "alloc", 0.1);
+      go2_with_task({"FL_foot", "FR_foot", "RL_foot", "RR_foot"}, {0.0, 0.0, 3.0}, 10.0, "alloc", 0.1);
   Controller::Targets t = c.make_targets();
   State x = go2_hovering(c, t, 1e-3, 0.0);
   c.hold(x, t);
@@ -171,6 +172,9 @@ TEST(ContactVelocityTask, StepNeverAllocates) {
   Eigen::internal::set_is_malloc_allowed(true);
   EXPECT_EQ(scope.count(), 0u);
   EXPECT_EQ(finite, 500);
+  double g = 0.0;
+  for (int i = 0; i < c.contacts().size(); ++i) g = std::max(g, std::abs(c.contacts()[i].gap));
+  std::printf("contacts %d, largest |gap| after 500 ticks %.3g m\n", c.contacts().size(), g);
 }
 
 }  // namespace
