@@ -136,9 +136,11 @@ TEST(ScenarioCan, DISABLED_Go2JumpOverVcanWithinBoundsAt7cm) {
 // (contacts_remade 2 < 4, landing orientation error 0.152 > 0.15 rad, in the guest); with the
 // scenario's controller.can_set (the measured_state estimate, session 6), which meets every bound on
 // the same data in process (can_path_test), the guest run re-made 3 (landing 0.137 rad, within).
-// In process the same run re-makes 3 since the solver change 3736e34: the stance keeps sliding after
-// a wide landing and one foot rises in the last 0.2 s (can_path_test, docs/scenarios.md). Once it
-// passes, enable it here and add ciid_add_can_scenario(go2_jump ...) in tests/scenarios/CMakeLists.txt.
+// In process the same run re-made 3 since the solver change 3736e34: the stance kept sliding after
+// a wide landing and one foot rose in the last 0.2 s (can_path_test, docs/scenarios.md). With the
+// scenario's `stance` task (session 8: lifted feet brought down after touchdown) it passed in the
+// guest once: every bound, 4 re-made, landing 0.137 rad, 163 s with the boot. To enable it, remove
+// DISABLED_ and add ciid_add_can_scenario(go2_jump ...) in tests/scenarios/CMakeLists.txt.
 TEST(ScenarioCan, DISABLED_Go2JumpOverVcanWithinBounds) {
   const nlohmann::json s = run_checked("go2_jumping");
   ASSERT_FALSE(s.is_null());
