@@ -44,6 +44,7 @@ function(ciid_add_can_scenario name test guest_timeout)
 endfunction()
 # go2_standing_push: 97-183 s in the guest here while the other engineers built.
 ciid_add_can_scenario(go2_push ScenarioCan.Go2PushOverVcanWithinBounds 600)
-# Not yet (DISABLED_ in scenario_can_test.cpp, reasons there): the sanding, the jumps. When one
-# passes: ciid_add_can_scenario(go2_jump ScenarioCan.Go2JumpOverVcanWithinBounds 600), and
-# ciid_add_can_scenario(franka_sanding ScenarioCan.FrankaSandingOverVcanWithinBounds 900).
+# go2_jumping with its stance task: 163 s with the boot here (session 8, host load 4-6).
+ciid_add_can_scenario(go2_jump ScenarioCan.Go2JumpOverVcanWithinBounds 600)
+# Not yet (DISABLED_ in scenario_can_test.cpp, reasons there): the sanding, the 7 cm jump. When the
+# sanding passes: ciid_add_can_scenario(franka_sanding ScenarioCan.FrankaSandingOverVcanWithinBounds 900).

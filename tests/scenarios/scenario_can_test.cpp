@@ -4,12 +4,11 @@
 // over DDS (BaseStateStamped.measured_*), the script's targets as over DDS. Needs vcan: CTest runs
 // this binary through scripts/run-can-tests.sh (the QEMU guest on this host).
 //
-// What runs (CTest scenario_can_vm_go2_push, one guest boot per scenario: tests/scenarios/
-// CMakeLists.txt, ciid_add_can_scenario): go2_standing_push, every bounded metric within its bound and
-// none unavailable, the push visible, the simulator's contacts back through the base-state topic, the
-// daemon's clean exit. The sanding and the jumps are DISABLED_ (reasons at each test; measured in
-// docs/scenarios.md): with the joint state one tick old (the CAN replies, as on the robot) the
-// jumps miss landing bounds; the sanding needs a guest boot of its own.
+// What runs (one guest boot per scenario: tests/scenarios/CMakeLists.txt, ciid_add_can_scenario):
+// scenario_can_vm_go2_push, go2_standing_push, and scenario_can_vm_go2_jump, the nominal jump: every
+// bounded metric within its bound and none unavailable, the simulator's contacts back through the
+// base-state topic, the daemon's clean exit. The sanding and the 7 cm jump are DISABLED_ (reasons
+// at each test; measured in docs/scenarios.md).
 // On a failure the logs' tails are printed: the guest's /tmp is gone after the run.
 #include <gtest/gtest.h>
 
@@ -134,18 +133,16 @@ TEST(ScenarioCan, DISABLED_Go2JumpOverVcanWithinBoundsAt7cm) {
   expect_jump(s);
 }
 
-// Not run (DISABLED_): the nominal jump (15 cm) over CAN. Readings as they are it landed on two feet
-// (contacts_remade 2 < 4, landing orientation error 0.152 > 0.15 rad, in the guest); with the
-// scenario's controller.can_set (the measured_state estimate, session 6), which meets every bound on
-// the same data in process (can_path_test), the guest run re-made 3 (landing 0.137 rad, within).
-// In process the same run re-made 3 since the solver change 3736e34: the stance kept sliding after
-// a wide landing and one foot rose in the last 0.2 s (can_path_test, docs/scenarios.md). With the
-// scenario's `stance` task (session 8: lifted feet brought down after touchdown) it passed in the
-// guest once: every bound, 4 re-made, landing 0.137 rad, 163 s with the boot. To enable it, remove
-// DISABLED_ and add ciid_add_can_scenario(go2_jump ...) in tests/scenarios/CMakeLists.txt.
-TEST(ScenarioCan, DISABLED_Go2JumpOverVcanWithinBounds) {
+// The nominal jump (15 cm) over CAN (CTest scenario_can_vm_go2_jump): with the scenario's
+// controller.can_set (the measured_state estimate) and its `stance` task (session 8: lifted feet
+// brought down after touchdown) every bound, 4 contacts broken by the controller and 4 re-made.
+// Before the stance task the guest run re-made 3 (the stance kept sliding after a wide landing and
+// one foot rose in the last 0.2 s; docs/scenarios.md); readings as they are it landed on two feet.
+// The in-process CAN link (can_path_test) gives the same figures on the host.
+TEST(ScenarioCan, Go2JumpOverVcanWithinBounds) {
   const nlohmann::json s = run_checked("go2_jumping");
   ASSERT_FALSE(s.is_null());
+  EXPECT_EQ(s["ticks"].get<int>(), 1997);  // 2 s: 2001 daemon ticks less tick 0 and the last two
   expect_jump(s);
 }
 
