@@ -12,6 +12,7 @@
 #include "polish.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 
 #include <algorithm>
 #include <cmath>
@@ -163,6 +164,7 @@ struct Tolerances {
 // rows in w.nu (those of the eliminated rows from the stationarity ∇f + Rᵀν = 0 at their column).
 // False when the rows cannot be met (inconsistent piece) or on failure.
 bool solve_rows(Workspace& w, Index ne, Index nz, Index ng, const Tolerances& tol) {
+  w.pfact_nz = w.pfact_ng = -1;
   // More rows than unknowns: only redundant rows could be met; a generic piece like that is empty.
   if (ng > nz) return false;
   const Index n = w.px.size();
@@ -265,6 +267,8 @@ bool solve_rows(Workspace& w, Index ne, Index nz, Index ng, const Tolerances& to
     const Index c = w.ppivot[uz(r)];
     if (c >= 0) w.nu[r] = -w.pgf[c];
   }
+  w.pfact_nz = nz;
+  w.pfact_ng = ng;
   return true;
 }
 
@@ -341,6 +345,7 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
                              int& solves) {
   constexpr int kMaxNewton = 25;
   const Index na = w.dims.na, nc = w.dims.nc, n = w.px.size();
+  w.pfact_nz = w.pfact_ng = -1;  // Kp, pA and rho_r become this Newton's
   Index nz = 0, ng = 0;
   Index ne = build_rows(p, w, nz, ng);
   Index nt = 0;
@@ -726,6 +731,207 @@ int correct_guess(const Problem& p, Workspace& w, const Tolerances& tol, bool du
   return changes;
 }
 
+// Sensitivity bounds of the analytic Hessian's multiplier iteration: rows met to this fraction of
+// their scale, and the iterate settled to this fraction of its size (else finite differences). The
+// iterate settles in 2–3 steps to a rounding floor of ~1e-8 (the stiff row penalty's cancellation).
+constexpr double kSensitivityRows = 1e-11;
+constexpr double kSensitivityDrift = 1e-6;
+
+// The Hessian of V(θ) = min f(x) s.t. R(θ) x = r(θ) over the sliding angles, at the solution the last
+// solve_rows left (w.px, w.ps, w.nu, and its factor still in Kp). In the reduced variables
+// (x = px0 + Z(θ) z, velocity rows c(z, θ) = R(θ) x − r(θ) with multipliers π, L = f + πᵀc):
+//   d²V/dθ² = L_θθ + L_θz z_θ + c_θᵀ π_θ,   [ZᵀQ0Z  Aᵀ; A  0] (z_θ, π_θ) = −(L_zθ, c_θ),
+// i.e. the piece's own equality QP with another gradient, solved by the same method of multipliers
+// on the same factor: a few back-substitutions per angle instead of one re-solve each (the finite
+// differences did that). The second derivatives are the free-angle Newton's (x and the d⊥ rows are
+// bilinear in λ_N and d). Writes w.pH (identity rows for contacts without an angle) and, with a
+// tied actuator, ∇θ of its value into w.pdh. False when there is no valid factor or the iteration
+// does not settle (rows that turn inconsistent with the angle, a direction the objective does not
+// bound): the caller then falls back to finite differences.
+bool analytic_angle_hessian(const Problem& p, Workspace& w, const Tolerances& tol) {
+  const Index nz = w.pfact_nz, ng = w.pfact_ng;
+  if (nz < 0 || ng < 0) return false;
+  const Index na = w.dims.na, nc = w.dims.nc, n = w.px.size();
+  // Angles in columns 0..nt−1; each velocity row's index among the piece's velocity rows.
+  Index nt = 0;
+  for (Index j = 0; j < nc; ++j) w.pthidx[uz(j)] = has_angle(p, w, j) ? nt++ : -1;
+  if (nt == 0) return false;
+  for (auto& g : w.prowg) g = -1;
+  for (Index g = 0; g < ng; ++g) w.prowg[uz(w.pgrow[uz(g)])] = g;
+  const auto perp_row = [&](Index j) -> Index {
+    return w.pcorner[uz(j)] == 0 ? w.prowg[uz(w.prow[uz(j)] + 3)] : -1;
+  };
+  // ℓ = ∇x L with the velocity rows (the eliminated rows hold identically in z and θ).
+  Eigen::VectorXd& l = w.prhs;
+  l.noalias() = w.Q0 * w.px;
+  l -= w.q0;
+  for (Index g = 0; g < ng; ++g) {
+    const Index r = w.pgrow[uz(g)];
+    l.noalias() += w.R.row(r).transpose() * w.nu[r];
+  }
+  // ∂x/∂θ of contact j: J_θ = −μ λ_N d⊥ on its two tangential entries.
+  const auto jt = [&](Index j, int c) {
+    const double mu_ln = p.mu[j] * w.px[w.dims.na + 3 * j + 2];
+    return c == 0 ? mu_ln * std::sin(w.ptheta[j]) : -mu_ln * std::cos(w.ptheta[j]);
+  };
+  // d·G_T of contact j at entry i of x (∂d⊥/∂θ = −d).
+  const auto dgt = [&](Index j, Index i) {
+    return std::cos(w.ptheta[j]) * w.G(3 * j, i) + std::sin(w.ptheta[j]) * w.G(3 * j + 1, i);
+  };
+  auto Bz = w.psb.topLeftCorner(nz, nt);
+  auto Cg = w.psc.topLeftCorner(ng, nt);
+  auto Lt = w.pH.topLeftCorner(nt, nt);  // L_θθ, compacted (expanded to the contacts at the end)
+  Bz.setZero();
+  for (Index j = 0; j < nc; ++j) {
+    const Index t = w.pthidx[uz(j)];
+    if (t < 0) continue;
+    const Index k = na + 3 * j, zn = w.pzi[uz(k + 2)];
+    const double mu = p.mu[j], ln = w.px[k + 2], co = std::cos(w.ptheta[j]), si = std::sin(w.ptheta[j]);
+    const double j0 = jt(j, 0), j1 = jt(j, 1);
+    const Index gp = perp_row(j);
+    const double pig = gp >= 0 ? w.nu[w.pgrow[uz(gp)]] : 0.0;
+    // L_zθ = Zᵀ Q0 J_θ + ℓ·∂²x/∂z∂θ (λ_N column) − π⊥ Zᵀ(d·G_T)ᵀ.
+    for (Index i = 0; i < n; ++i) {
+      const Index zi = w.pzi[uz(i)];
+      if (zi < 0) continue;
+      double v = j0 * w.Q0(i, k) + j1 * w.Q0(i, k + 1);
+      if (gp >= 0) v -= pig * dgt(j, i);
+      Bz(zi, t) += w.pzs[i] * v;
+    }
+    Bz(zn, t) -= mu * (-si * l[k] + co * l[k + 1]);
+    // c_θ = R J_θ, plus ∂(d⊥)/∂θ·σ_T = −speed on the contact's own d⊥ row.
+    for (Index g = 0; g < ng; ++g) {
+      const Index r = w.pgrow[uz(g)];
+      Cg(g, t) = j0 * w.R(r, k) + j1 * w.R(r, k + 1);
+    }
+    if (gp >= 0) Cg(gp, t) -= co * w.ps[3 * j] + si * w.ps[3 * j + 1];
+    // L_θθ: J_θᵀ Q0 J_θ', ℓ·∂²x/∂θ² = μ λ_N d·ℓ_T, and the d⊥ row's own curvature −π⊥ d⊥·σ_T.
+    for (Index s = 0; s < nc; ++s) {
+      const Index u = w.pthidx[uz(s)];
+      if (u < 0) continue;
+      const Index ks = na + 3 * s;
+      const double s0 = jt(s, 0), s1 = jt(s, 1);
+      Lt(t, u) = j0 * (s0 * w.Q0(k, ks) + s1 * w.Q0(k, ks + 1)) +
+                 j1 * (s0 * w.Q0(k + 1, ks) + s1 * w.Q0(k + 1, ks + 1));
+    }
+    Lt(t, t) += mu * ln * (co * l[k] + si * l[k + 1]);
+    if (gp >= 0) {
+      const Index r = w.pgrow[uz(gp)];
+      Lt(t, t) -= pig * (w.R.row(r).dot(w.px) - w.rr[r]);
+    }
+  }
+  // The d⊥ rows' cross terms: −π⊥_s (d_s·G_T,s) J_θt in (s, t) and (t, s).
+  for (Index s = 0; s < nc; ++s) {
+    const Index u = w.pthidx[uz(s)], gp = u >= 0 ? perp_row(s) : -1;
+    if (gp < 0) continue;
+    const double pig = w.nu[w.pgrow[uz(gp)]];
+    for (Index j = 0; j < nc; ++j) {
+      const Index t = w.pthidx[uz(j)];
+      if (t < 0) continue;
+      const Index k = na + 3 * j;
+      const double v = pig * (dgt(s, k) * jt(j, 0) + dgt(s, k + 1) * jt(j, 1));
+      Lt(u, t) -= v;
+      Lt(t, u) -= v;
+    }
+  }
+  // (z_θ, π_θ) by the method of multipliers on the piece's factor, from zero, with its proximal term.
+  auto Zt = w.psz.topLeftCorner(nz, nt);
+  auto Zp = w.psz_prev.topLeftCorner(nz, nt);
+  auto Yt = w.psy.topLeftCorner(ng, nt);
+  auto Res = w.psr.topLeftCorner(ng, nt);
+  const auto A = w.pA.topLeftCorner(ng, nz);
+  const auto rho = w.rho_r.head(ng);
+  Eigen::Ref<Eigen::MatrixXd> kr = w.Kp.topLeftCorner(nz, nz);
+  const double eps = kProx * tol.base;
+  const double a_scale = ng > 0 ? A.cwiseAbs().maxCoeff() : 0.0;
+  const double c_scale = ng > 0 ? Cg.cwiseAbs().maxCoeff() : 0.0;
+  Zt.setZero();
+  Yt.setZero();
+  bool done = false;
+  for (int it = 0; it < kMaxMultiplierIter && !done; ++it) {
+    Zp = Zt;
+    Zt = eps * Zp - Bz;
+    if (ng > 0) {
+      Res = rho.asDiagonal() * Cg + Yt;
+      Zt.noalias() -= A.transpose() * Res;
+    }
+    kr.triangularView<Eigen::Lower>().solveInPlace(Zt);
+    kr.triangularView<Eigen::Lower>().transpose().solveInPlace(Zt);
+    const double z_size = Zt.cwiseAbs().maxCoeff();
+    if (!std::isfinite(z_size)) return false;
+    double res = 0;
+    if (ng > 0) {
+      Res = Cg;
+      Res.noalias() += A * Zt;
+      Yt += rho.asDiagonal() * Res;
+      res = Res.cwiseAbs().maxCoeff();
+    }
+    const double drift = (Zt - Zp).cwiseAbs().maxCoeff();
+    done = res <= kSensitivityRows * (c_scale + a_scale * z_size) && drift <= kSensitivityDrift * z_size;
+  }
+  if (!done) return false;
+  // d²V/dθ² = L_θθ + L_zθᵀ z_θ + c_θᵀ π_θ, symmetrized.
+  Lt.noalias() += Bz.transpose() * Zt;
+  if (ng > 0) Lt.noalias() += Cg.transpose() * Yt;
+  for (Index a = 0; a < nt; ++a)
+    for (Index b = 0; b < a; ++b) Lt(a, b) = Lt(b, a) = 0.5 * (Lt(a, b) + Lt(b, a));
+  if (!Lt.allFinite()) return false;
+  if (w.ptied >= 0) {
+    const Index zi = w.pzi[uz(w.ptied)];
+    for (Index j = 0; j < nc; ++j) {
+      const Index t = w.pthidx[uz(j)];
+      w.pdh[j] = t >= 0 && zi >= 0 ? w.ptied_sign * w.pzs[w.ptied] * Zt(zi, t) : 0.0;
+    }
+  }
+  // Expanded to the contacts in place, from the last one down: entry (a, b) reads (ta ≤ a, tb ≤ b),
+  // not yet overwritten.
+  for (Index a = nc - 1; a >= 0; --a) {
+    const Index ta = w.pthidx[uz(a)];
+    for (Index b = nc - 1; b >= 0; --b) {
+      const Index tb = w.pthidx[uz(b)];
+      w.pH(a, b) = ta >= 0 && tb >= 0 ? w.pH(ta, tb) : (a == b ? 1.0 : 0.0);
+    }
+  }
+  return true;
+}
+
+// The same Hessian (and ∇θ of a tied actuator's value) by forward differences of the envelope
+// gradient, one solve per sliding angle from w.px_save, w.pgrad0, w.ptheta0 (the base point).
+bool fd_angle_hessian(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol,
+                      int& solves) {
+  const Index nc = w.dims.nc;
+  const double h0 = w.ptied >= 0 ? tied_value(p, w) : 0.0;
+  w.pH.setZero();
+  w.pdh.setZero();
+  for (Index a = 0; a < nc; ++a) {
+    if (!has_angle(p, w, a)) {
+      w.pH(a, a) = 1;
+      continue;
+    }
+    if (solves >= st.polish_max_solves) return false;
+    w.ptheta[a] = w.ptheta0[a] + kAngleStep;
+    w.px_prev = w.px_save;
+    const bool ok = evaluate(p, w, tol, solves);
+    w.ptheta[a] = w.ptheta0[a];
+    if (!ok) return false;
+    angle_gradients(p, w);
+    for (Index b = 0; b < nc; ++b)
+      if (has_angle(p, w, b)) w.pH(b, a) = (w.pgrad[b] - w.pgrad0[b]) / kAngleStep;
+    if (w.ptied >= 0) w.pdh[a] = (tied_value(p, w) - h0) / kAngleStep;
+  }
+  for (Index a = 0; a < nc; ++a)
+    for (Index b = 0; b < a; ++b) w.pH(a, b) = w.pH(b, a) = 0.5 * (w.pH(a, b) + w.pH(b, a));
+  return true;
+}
+
+// The angle Hessian at the current solution (the base point saved in w.px_save, w.pgrad0,
+// w.ptheta0): analytic on the piece's factor, else by finite differences. Kp is free afterwards.
+bool angle_hessian(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol, int& solves) {
+  const bool ok = analytic_angle_hessian(p, w, tol) || fd_angle_hessian(p, st, w, tol, solves);
+  w.pfact_nz = w.pfact_ng = -1;
+  return ok;
+}
+
 // Newton step on the sliding angles from the current solution (w.px, w.nu, w.pgrad), with a
 // finite-difference Hessian and a backtracking line search on the objective. Leaves the accepted
 // point evaluated. False when no decrease could be found or the solve budget ran out.
@@ -736,24 +942,8 @@ bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const
   w.pgrad0 = w.pgrad;
   w.ptheta0 = w.ptheta;
   const double v0 = objective_of(w, w.px);
-  // Hessian columns over the sliding contacts (the others get an identity row).
-  w.pH.setZero();
-  for (Index a = 0; a < nc; ++a) {
-    if (!has_angle(p, w, a)) {
-      w.pH(a, a) = 1;
-      continue;
-    }
-    if (solves >= st.polish_max_solves) return false;
-    w.ptheta[a] = w.ptheta0[a] + kAngleStep;
-    w.px_prev = w.px_save;
-    if (!evaluate(p, w, tol, solves)) return false;
-    angle_gradients(p, w);
-    for (Index b = 0; b < nc; ++b)
-      if (has_angle(p, w, b)) w.pH(b, a) = (w.pgrad[b] - w.pgrad0[b]) / kAngleStep;
-    w.ptheta[a] = w.ptheta0[a];
-  }
-  for (Index a = 0; a < nc; ++a)
-    for (Index b = 0; b < a; ++b) w.pH(a, b) = w.pH(b, a) = 0.5 * (w.pH(a, b) + w.pH(b, a));
+  // Hessian over the sliding contacts (the others get an identity row).
+  if (!angle_hessian(p, st, w, tol, solves)) return false;
   // Newton when the Hessian is positive definite; otherwise (V is concave in some angle, common
   // on the cone's boundary) the steepest descent, scaled to the longest step allowed: a Newton step
   // shifted into definiteness would crawl (0.02 rad per solve) across a concave stretch.
@@ -801,25 +991,7 @@ TieStep tied_newton_step(const Problem& p, const Settings& st, Workspace& w, con
   w.pgrad0 = w.pgrad;
   w.ptheta0 = w.ptheta;
   const double v0 = objective_of(w, w.px), h0 = tied_value(p, w);
-  w.pH.setZero();
-  w.pdh.setZero();
-  for (Index a = 0; a < nc; ++a) {
-    if (!has_angle(p, w, a)) {
-      w.pH(a, a) = 1;
-      continue;
-    }
-    if (solves >= st.polish_max_solves) return TieStep::Failed;
-    w.ptheta[a] = w.ptheta0[a] + kAngleStep;
-    w.px_prev = w.px_save;
-    if (!evaluate(p, w, tol, solves)) return TieStep::Failed;
-    angle_gradients(p, w);
-    for (Index b = 0; b < nc; ++b)
-      if (has_angle(p, w, b)) w.pH(b, a) = (w.pgrad[b] - w.pgrad0[b]) / kAngleStep;
-    w.pdh[a] = (tied_value(p, w) - h0) / kAngleStep;
-    w.ptheta[a] = w.ptheta0[a];
-  }
-  for (Index a = 0; a < nc; ++a)
-    for (Index b = 0; b < a; ++b) w.pH(a, b) = w.pH(b, a) = 0.5 * (w.pH(a, b) + w.pH(b, a));
+  if (!angle_hessian(p, st, w, tol, solves)) return TieStep::Failed;
   // u = H⁻¹∇V (in pgrad), v = H⁻¹∇h (in pv), H shifted until positive definite.
   double shift = 0;
   const double hscale = std::max(inf_norm(w.pH.diagonal()), 1e-300);
@@ -870,6 +1042,17 @@ TieStep tied_newton_step(const Problem& p, const Settings& st, Workspace& w, con
     if (phi <= phi0 + 1e-4 * t * std::min(slope, 0.0) + 1e-14 * (1 + std::abs(v0))) return TieStep::Stepped;
   }
   return TieStep::Failed;
+}
+
+// The solve's tolerances at the scale of the current start (w.px_prev) and velocities (w.ps).
+void update_tolerances(const Problem& p, const Settings& st, const Workspace& w, Tolerances& tol) {
+  const double xs = std::max(inf_norm(w.px_prev), 1e-300);
+  const double ss = std::max(inf_norm(p.g), inf_norm(w.ps));
+  const double gs = std::max(inf_norm(w.q0), tol.base * xs);
+  tol.lambda = st.eps_abs + st.eps_rel * xs;
+  tol.sigma = st.eps_abs + st.eps_rel * ss;
+  tol.rows = 0.1 * std::min(tol.lambda, tol.sigma);
+  tol.grad = st.eps_abs + st.eps_rel * gs;
 }
 
 // w.modes from the guess: zero speed on the cone's boundary (a held slide) is sticking.
@@ -983,15 +1166,7 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
   const double base = n > 0 ? std::max(w.Q0.diagonal().mean(), 1e-300) : 1.0;
   w.px_prev = w.xhat;
   Tolerances tol{base, 0, 0, 0, 0};
-  const auto set_tolerances = [&] {
-    const double xs = std::max(inf_norm(w.px_prev), 1e-300);
-    const double ss = std::max(inf_norm(p.g), inf_norm(w.ps));
-    const double gs = std::max(inf_norm(w.q0), base * xs);
-    tol.lambda = st.eps_abs + st.eps_rel * xs;
-    tol.sigma = st.eps_abs + st.eps_rel * ss;
-    tol.rows = 0.1 * std::min(tol.lambda, tol.sigma);
-    tol.grad = st.eps_abs + st.eps_rel * gs;
-  };
+  const auto set_tolerances = [&] { update_tolerances(p, st, w, tol); };
   w.ps.setZero();
   set_tolerances();
   bool evaluated = false, released = false;
@@ -1056,6 +1231,61 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
 }
 
 double objective_at_copies(Workspace& w) noexcept { return objective_of(w, w.xhat); }
+
+bool angle_hessians_for_test(const Problem& p, const Settings& st, Workspace& w, double step,
+                             AngleHessians& out) noexcept {
+  const Index n = w.dims.na + 3 * w.dims.nc, nc = w.dims.nc;
+  if (n == 0 || nc == 0) return false;
+  Tolerances tol{std::max(w.Q0.diagonal().mean(), 1e-300), 0, 0, 0, 0};
+  w.px_prev = w.xhat;
+  w.ps.setZero();
+  update_tolerances(p, st, w, tol);
+  int solves = 0;
+  if (!evaluate(p, w, tol, solves)) return false;
+  update_tolerances(p, st, w, tol);
+  angle_gradients(p, w);
+  out.gradient = w.pgrad;
+  out.objective = objective_of(w, w.px);
+  out.analytic = analytic_angle_hessian(p, w, tol);
+  out.hessian = w.pH;
+  out.tied_gradient = w.pdh;
+  // Central differences of the envelope gradient (and of the tied value), each point solved afresh
+  // by a dense LU of its full KKT system [Q0 Rᵀ; R 0] (x, ν) = (q0, r): independent of the
+  // multiplier iteration, and exact to rounding (that iteration's gradient is good to ~1e-7 only,
+  // which a difference step would amplify).
+  w.ptheta0 = w.ptheta;
+  out.hessian_fd.setZero(nc, nc);
+  out.tied_gradient_fd.setZero(nc);
+  for (Index a = 0; a < nc; ++a) {
+    if (!has_angle(p, w, a)) continue;
+    for (const double sign : {1.0, -1.0}) {
+      w.ptheta = w.ptheta0;
+      w.ptheta[a] += sign * step;
+      const Index ne = build_rows(p, w);
+      Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(n + ne, n + ne);
+      kkt.topLeftCorner(n, n) = w.Q0;
+      kkt.bottomLeftCorner(ne, n) = w.R.topRows(ne);
+      kkt.topRightCorner(n, ne) = w.R.topRows(ne).transpose();
+      Eigen::VectorXd rhs(n + ne);
+      rhs << w.q0, w.rr.head(ne);
+      const Eigen::VectorXd sol = kkt.fullPivLu().solve(rhs);
+      if (!sol.allFinite() ||
+          (kkt * sol - rhs).lpNorm<Eigen::Infinity>() > 1e-9 * (1 + rhs.lpNorm<Eigen::Infinity>())) {
+        w.ptheta = w.ptheta0;
+        return false;
+      }
+      w.px = sol.head(n);
+      w.nu.head(ne) = sol.tail(ne);
+      w.ps = p.g;
+      w.ps.noalias() += w.G * w.px;
+      angle_gradients(p, w);
+      out.hessian_fd.col(a) += sign / (2 * step) * w.pgrad;
+      if (w.ptied >= 0) out.tied_gradient_fd[a] += sign / (2 * step) * tied_value(p, w);
+    }
+  }
+  w.ptheta = w.ptheta0;
+  return true;
+}
 
 namespace {
 

@@ -4,7 +4,8 @@
 // equality-constrained convex QP, solved to full precision by the method of multipliers on a
 // single factorization. An active-set loop corrects the guess when an inequality of the piece is
 // violated, and a Newton iteration on the sliding angles (gradient from the multipliers by the
-// envelope theorem, Hessian by finite differences) makes the result stationary in them too.
+// envelope theorem, Hessian from the sensitivity of the piece's solution on its own factor) makes
+// the result stationary in them too.
 // Internal to ciid::qpcc; real-time safe (works in the Workspace only).
 #include "ciid/qpcc/qpcc.hpp"
 
@@ -41,5 +42,19 @@ bool try_stick(const Problem& p, const Settings& st, Workspace& w, int& solves) 
 
 // ½ x̂ᵀ Q0 x̂ − q0ᵀ x̂ (the objective without its constant) at w.xhat; uses w.prhs as scratch.
 double objective_at_copies(Workspace& w) noexcept;
+
+// For tests (allocates): the piece's value V(θ) over the sliding angles at the guess in w.
+struct AngleHessians {
+  bool analytic = false;                            // the analytic Hessian's iteration settled
+  double objective = 0;                             // V at the guess's angles
+  Eigen::VectorXd gradient;                         // ∇V (envelope theorem), nc
+  Eigen::MatrixXd hessian, hessian_fd;              // analytic, central differences of ∇V (nc × nc)
+  Eigen::VectorXd tied_gradient, tied_gradient_fd;  // ∇θ of the tied actuator's value (w.ptied ≥ 0)
+};
+// Solves the piece of the guess (w.pmodes, w.ptheta, w.pact, w.pcorner, w.ptied) from w.xhat and
+// fills out, the differences with angle step `step` (rad). Needs w.Q0, w.q0, w.G assembled (a solve
+// of p did that). False when the piece (or a perturbed one) cannot be solved.
+bool angle_hessians_for_test(const Problem& p, const Settings& st, Workspace& w, double step,
+                             AngleHessians& out) noexcept;
 
 }  // namespace ciid::qpcc::detail

@@ -115,6 +115,9 @@ void init(const Problem& problem, Workspace& w, Results& r) {
   w.ptied = w.btied = -1;
   w.ptied_sign = w.btied_sign = 0;
   w.pH.setZero(d.nc, d.nc);
+  w.pfact_nz = w.pfact_ng = -1;
+  for (Eigen::MatrixXd* m : {&w.psz, &w.psz_prev, &w.psb}) m->setZero(n, d.nc);
+  for (Eigen::MatrixXd* m : {&w.psy, &w.psc, &w.psr}) m->setZero(nrow, d.nc);
   for (Eigen::MatrixXd* m : {&w.pJ, &w.pQJ, &w.pHu}) m->setZero(n, n);
   for (Eigen::VectorXd* v : {&w.pu, &w.pdu, &w.pgu, &w.pwv}) v->setZero(n);
   for (Eigen::VectorXd* v : {&w.pcv, &w.pnu}) v->setZero(nrow);

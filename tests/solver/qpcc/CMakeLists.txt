@@ -8,3 +8,7 @@ if(TARGET ciid)
   add_dependencies(test_qpcc_cli ciid)
   target_compile_definitions(test_qpcc_cli PRIVATE CIID_CLI_PATH="$<TARGET_FILE:ciid>")
 endif()
+
+# The polish's internals (solver/src/qpcc/polish.hpp): the analytic angle Hessian.
+ciid_add_test(NAME test_qpcc_polish SOURCES polish_test.cpp LIBS ciid::solver)
+target_include_directories(test_qpcc_polish PRIVATE ${PROJECT_SOURCE_DIR}/solver/src/qpcc)

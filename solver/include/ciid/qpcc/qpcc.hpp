@@ -202,7 +202,15 @@ struct Workspace {
   Eigen::MatrixXd Kp;  // n × n: factor of Zᵀ Q0 Z + Aᵀ diag(ρ) A + εI (nz × nz used)
   Eigen::VectorXd px, px_prev, px_save, prhs, pres, ps;  // n, n, n, n, na + 5nc, 3nc
   Eigen::VectorXd pgrad, pgrad0, ptheta0;                // nc
-  Eigen::MatrixXd pH;                                    // nc × nc: angle Hessian (finite differences)
+  Eigen::MatrixXd pH;                                    // nc × nc: Hessian of V(θ) over the sliding angles
+  // The piece whose factor Kp holds (nz free variables, ng velocity rows in pA, penalties rho_r),
+  // left by the last successful solve of a piece's rows; −1 once Kp, pA or rho_r are reused. The
+  // analytic angle Hessian back-substitutes on that factor instead of re-solving the piece.
+  Eigen::Index pfact_nz = -1, pfact_ng = -1;
+  // Its sensitivities, one column per contact (sliding angles used): dz/dθ and its previous
+  // iterate (n × nc, nz used), ∂²L/∂z∂θ (n × nc), dπ/dθ, ∂c/∂θ and the rows' residual
+  // ((na + 5nc) × nc, ng used).
+  Eigen::MatrixXd psz, psz_prev, psb, psy, psc, psr;
   // An actuator bound held by the sliding angles instead of a row (when the piece has no room for
   // another row): index (−1 none) and side (−1 lower, +1 upper); with ∇ of its value in the angles.
   Eigen::Index ptied = -1;

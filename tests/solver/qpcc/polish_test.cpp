@@ -1,0 +1,179 @@
+// The polish's analytic angle Hessian (the sensitivity of a piece's solution on its own factor)
+// against central differences of the envelope gradient, each point solved afresh: random pieces
+// (random modes, angles, held corners and tied actuators) of random, Go2-sized, Panda-sized and
+// rigid-feet problems, and the solutions' own pieces at perturbed angles.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "ciid/qpcc/qpcc.hpp"
+#include "polish.hpp"
+#include "qpcc_test_utils.hpp"
+
+namespace {
+
+using namespace ciid::qpcc;
+using Eigen::Index;
+
+// The pieces are solved far tighter than a solve needs, so that the differences measure the
+// Hessian, not the solve's tolerance.
+Settings tight() {
+  Settings s;
+  s.eps_abs = 1e-13;
+  s.eps_rel = 1e-12;
+  return s;
+}
+
+double max_abs(const Eigen::MatrixXd& m) { return m.size() > 0 ? m.cwiseAbs().maxCoeff() : 0.0; }
+
+struct Tally {
+  int compared = 0;  // pieces with an angle whose analytic Hessian settled
+  int close = 0;     // of these, within 1e-6 relative (Hessian and tied gradient)
+  int fallback = 0;  // pieces with an angle where it did not (the polish used differences there)
+  int tied = 0;      // of the compared, with a tied actuator
+  double worst = 0;  // largest relative difference seen
+};
+
+// Compares the Hessians (and the tied value's gradient) of the guess in w; counts it in t.
+void compare(const Problem& p, Workspace& w, const char* what, int trial, Tally& t) {
+  // Central differences (step 1e-4 rad: truncation ~1e-9 relative) of exactly solved pieces.
+  detail::AngleHessians h;
+  if (!detail::angle_hessians_for_test(p, tight(), w, 1e-4, h)) return;  // an empty piece
+  bool any_angle = false;
+  for (Index j = 0; j < p.dims().nc; ++j)
+    any_angle |= w.pmodes[static_cast<std::size_t>(j)] == Mode::Slide && p.mu[j] > 0;
+  if (!any_angle) return;
+  if (!h.analytic) {
+    ++t.fallback;
+    return;
+  }
+  ++t.compared;
+  // Relative to the Hessian's scale (entries of contacts without an angle are not compared).
+  Eigen::MatrixXd a = h.hessian, f = h.hessian_fd;
+  for (Index j = 0; j < p.dims().nc; ++j) {
+    if (w.pmodes[static_cast<std::size_t>(j)] == Mode::Slide && p.mu[j] > 0) continue;
+    a.row(j).setZero(), a.col(j).setZero(), f.row(j).setZero(), f.col(j).setZero();
+  }
+  const double scale = std::max(max_abs(f), 1e-12 * (1 + std::abs(h.objective)));
+  const double rel = max_abs(a - f) / scale;
+  t.worst = std::max(t.worst, rel);
+  // The piece's own solve (the multiplier iteration on its stiff factor) is good to ~1e-8 in x and
+  // ν; where the Hessian is a small difference of large terms that reaches ~1e-5 of it.
+  EXPECT_LE(rel, 1e-4) << what << " trial " << trial << "\nanalytic\n" << a << "\ndifferences\n" << f;
+  bool close = rel <= 1e-6;
+  if (w.ptied >= 0) {
+    ++t.tied;
+    const double dscale = std::max(h.tied_gradient_fd.cwiseAbs().maxCoeff(), 1e-12);
+    const double drel = (h.tied_gradient - h.tied_gradient_fd).cwiseAbs().maxCoeff() / dscale;
+    t.worst = std::max(t.worst, drel);
+    close &= drel <= 1e-6;
+    EXPECT_LE(drel, 1e-4) << what << " trial " << trial << " tied gradient\n"
+                          << h.tied_gradient.transpose() << "\n"
+                          << h.tied_gradient_fd.transpose();
+  }
+  t.close += close;
+}
+
+// Random pieces of p: each contact slides (half of them, some held at zero speed), sticks or
+// breaks (some held at σ_N = 0); actuators free or at the solution's bounds; sometimes an actuator
+// tied to the angles. Then the solution's own piece at randomly perturbed angles.
+Tally check_problem(const Problem& p, const char* what, unsigned seed, int trials) {
+  Workspace w;
+  Results r;
+  init(p, w, r);
+  solve(p, Settings{}, w, r);  // assembles Q0, q0, G; leaves the solution and its guess
+  const Workspace solved = w;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> U(0, 1);
+  std::normal_distribution<double> N(0, 1);
+  const Index na = p.dims().na, nc = p.dims().nc;
+  Tally t;
+  for (int trial = 0; trial < trials; ++trial) {
+    w = solved;
+    const bool own = trial % 4 == 3 && r.polished;
+    for (Index j = 0; j < nc; ++j) {
+      const auto jj = static_cast<std::size_t>(j);
+      if (own) {
+        w.ptheta[j] += 0.2 * N(rng);
+        continue;
+      }
+      const double u = U(rng);
+      w.pmodes[jj] = u < 0.5 ? Mode::Slide : u < 0.75 ? Mode::Stick : Mode::Break;
+      w.pcorner[jj] = w.pmodes[jj] != Mode::Stick && U(rng) < 0.15 ? 1 : 0;
+      w.ptheta[j] = M_PI * (2 * U(rng) - 1);
+    }
+    if (!own && U(rng) < 0.5) std::fill(w.pact.begin(), w.pact.end(), 0);
+    w.ptied = -1;
+    if (U(rng) < 0.3) {
+      const Index i = static_cast<Index>(U(rng) * static_cast<double>(na));
+      if (i < na && w.pact[static_cast<std::size_t>(i)] == 0) {
+        w.ptied = i;
+        w.ptied_sign = U(rng) < 0.5 ? -1 : 1;
+      }
+    }
+    compare(p, w, what, trial, t);
+  }
+  std::printf(
+      "%-18s compared %3d (tied %2d, within 1e-6 %3d), fell back %2d, worst relative difference %.2e\n", what,
+      t.compared, t.tied, t.close, t.fallback, t.worst);
+  return t;
+}
+
+TEST(QpccPolish, AnalyticAngleHessianMatchesDifferencesOnRandomPieces) {
+  int compared = 0, fallback = 0, tied = 0, close = 0;
+  for (const Index nc : {1, 2, 4, 8}) {
+    for (unsigned seed = 1; seed <= 3; ++seed) {
+      std::mt19937 rng(seed + 100 * static_cast<unsigned>(nc));
+      const Problem p = ciid::qpcc::test::random_problem(rng, 12, nc, 18, true);
+      char what[40];
+      std::snprintf(what, sizeof what, "random nc=%d s%u", static_cast<int>(nc), seed);
+      const Tally t = check_problem(p, what, seed, 40);
+      compared += t.compared, fallback += t.fallback, tied += t.tied, close += t.close;
+    }
+  }
+  EXPECT_GE(close, 0.9 * compared);  // most to 1e-6 (all to 1e-4, above)
+  // Unstructured rows are independent: the sensitivity always settles there.
+  EXPECT_EQ(fallback, 0);
+  EXPECT_GE(compared, 200);
+  EXPECT_GE(tied, 20);
+}
+
+// The bench's robot-sized problems: Go2 (na 12, nc 4, m 18), Panda (na 7, nc 1 and 4, m 6).
+TEST(QpccPolish, AnalyticAngleHessianMatchesDifferencesOnRobotSizedPieces) {
+  int compared = 0, close = 0;
+  const struct {
+    const char* name;
+    Index na, nc, m;
+  } cases[] = {{"go2 nc=4", 12, 4, 18}, {"panda nc=1", 7, 1, 6}, {"panda nc=4", 7, 4, 6}};
+  for (const auto& c : cases) {
+    for (unsigned seed : {1234u, 99u}) {
+      std::mt19937 rng(seed);
+      const Problem p = ciid::qpcc::test::random_problem(rng, c.na, c.nc, c.m, true);
+      const Tally t = check_problem(p, c.name, seed, 40);
+      compared += t.compared, close += t.close;
+    }
+  }
+  EXPECT_GE(compared, 100);
+  EXPECT_GE(close, 0.9 * compared);
+}
+
+// Points on rigid feet: their rows are redundant, and a piece whose sliding points on one foot
+// point different ways can turn inconsistent with an angle (the analytic iteration does not settle
+// and the polish falls back to differences); where it settles it must agree.
+TEST(QpccPolish, AnalyticAngleHessianMatchesDifferencesOnRigidFeet) {
+  int compared = 0, close = 0;
+  for (const Index nc : {4, 8, 16}) {
+    std::mt19937 rng(1234);
+    const Problem p = ciid::qpcc::test::patch_problem(rng, nc);
+    char what[40];
+    std::snprintf(what, sizeof what, "4 feet nc=%d", static_cast<int>(nc));
+    const Tally t = check_problem(p, what, 7, 60);
+    compared += t.compared, close += t.close;
+  }
+  EXPECT_GE(compared, 30);
+  EXPECT_GE(close, 0.9 * compared);
+}
+
+}  // namespace
