@@ -32,6 +32,10 @@ constexpr double kRowPenalty = 1e5;
 // direction the rows do not fix (e.g. redundant sticking contacts with Wc = 0).
 constexpr double kProx = 1e-10;
 constexpr int kMaxMultiplierIter = 30;
+// A multiplier iteration whose row residual has not fallen below this ratio of the previous one
+// from this iteration on has stalled (the rows are inconsistent).
+constexpr int kStallCheckIter = 4;
+constexpr double kStallRatio = 0.9;
 constexpr double kAngleStep = 1e-5;  // finite-difference step of the angle Hessian (rad)
 
 template <class V>
@@ -224,6 +228,7 @@ bool solve_rows(Workspace& w, Index ne, Index nz, Index ng, const Tolerances& to
     Eigen::Ref<Eigen::MatrixXd> kr = w.Kp.topLeftCorner(nz, nz);
     Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(kr);
     if (llt.info() != Eigen::Success) return false;
+    double res_prev = 0;
     for (int it = 0; it < kMaxMultiplierIter && !done; ++it) {
       auto rhs = w.pzr.head(nz);
       rhs = w.pzh.head(nz) + eps * w.pzp.head(nz);
@@ -246,6 +251,10 @@ bool solve_rows(Workspace& w, Index ne, Index nz, Index ng, const Tolerances& to
       const double drift = eps * inf_norm(z - w.pzp.head(nz));
       w.pzp.head(nz) = z;
       done = res <= tol.rows && drift <= tol.grad;
+      // Rows the piece cannot meet (inconsistent: the residual stalls where a consistent piece's
+      // falls ~1e-5 per step): stop instead of spending the remaining iterations.
+      if (!done && it >= kStallCheckIter && res > tol.rows && res > kStallRatio * res_prev) return false;
+      res_prev = res;
     }
   }
   if (!done) return false;
@@ -493,19 +502,24 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
     }
     auto Kr = w.Kp.topLeftCorner(nu, nu);
     // Levenberg–Marquardt shift: kept from step to step, lowered after full steps, raised after
-    // short ones or when the factor fails (H indefinite on the rows' null space).
-    double shift = std::max(eps, lm);
+    // short ones or when the factor fails (H indefinite on the rows' null space). The first step
+    // starts a tenth below the previous warm solve's first shift (w.plm): from zero it took ~7
+    // failed factorizations each tick to climb to the ~1e-2 relative a slowly varying piece needs.
+    double shift = std::max(eps, it == 0 ? 0.1 * w.plm : lm);
+    // H + Jcᵀ diag(ρ) Jc once (in pHu, H's own storage: H is not needed again this step); each
+    // attempt only adds its shift and factors.
+    w.Rs.topLeftCorner(ng, nu) = w.rho_r.head(ng).cwiseSqrt().asDiagonal() * Jc;
+    H.noalias() += w.Rs.topLeftCorner(ng, nu).transpose() * w.Rs.topLeftCorner(ng, nu);
     bool factored = false;
     for (int attempt = 0; attempt < 12 && !factored; ++attempt) {
       Kr = H;
       Kr.diagonal().array() += shift;
-      w.Rs.topLeftCorner(ng, nu) = w.rho_r.head(ng).cwiseSqrt().asDiagonal() * Jc;
-      Kr.noalias() += w.Rs.topLeftCorner(ng, nu).transpose() * w.Rs.topLeftCorner(ng, nu);
       Eigen::Ref<Eigen::MatrixXd> kref = w.Kp.topLeftCorner(nu, nu);
       Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(kref);
       factored = llt.info() == Eigen::Success;
       if (!factored) shift = std::max(10 * shift, 1e-8 * tol.base);
     }
+    if (it == 0 && factored) w.plm = shift;
     lm = shift;
     ++solves;
     if (!factored) return FreeAngles::Failed;
@@ -932,9 +946,9 @@ bool angle_hessian(const Problem& p, const Settings& st, Workspace& w, const Tol
   return ok;
 }
 
-// Newton step on the sliding angles from the current solution (w.px, w.nu, w.pgrad), with a
-// finite-difference Hessian and a backtracking line search on the objective. Leaves the accepted
-// point evaluated. False when no decrease could be found or the solve budget ran out.
+// Newton step on the sliding angles from the current solution (w.px, w.nu, w.pgrad), with the
+// analytic Hessian (finite differences when it fails) and a backtracking line search on the objective. Leaves
+// the accepted point evaluated. False when no decrease could be found or the solve budget ran out.
 bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol,
                        int& solves) {
   const Index nc = w.dims.nc;
@@ -981,7 +995,7 @@ bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const
 enum class TieStep { Converged, Stepped, Failed };
 
 // With an actuator bound tied to the angles: one SQP step on min V(θ) s.t. h(θ) = 0 (h the tied
-// value), with the finite-difference Hessian of V and ∇h from the same solves, and a backtracking
+// value), with the Hessian of V and ∇h as for the plain angle step, and a backtracking
 // line search on V + M|h|. Converged: h ≈ 0 and ∇V + mult ∇h ≈ 0, the base point re-evaluated and
 // mult (≥ 0 when the bound binds) returned. Expects w.pgrad = ∇V at the current solution.
 TieStep tied_newton_step(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol,

@@ -138,6 +138,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   double primal = 0, dual = 0;
   int total = 0, outer = 0;
   const bool warm_entry = st.warm_start && w.warm_valid;
+  if (!warm_entry) w.plm = 0;  // a cold solve does not depend on the previous ones
   const auto finish = [&](Status status, bool polished) {
     if (!polished) {
       // Multipliers consistent with the returned copies (the ones the KKT residuals refer to).

@@ -1,7 +1,8 @@
 // The polish's analytic angle Hessian (the sensitivity of a piece's solution on its own factor)
 // against central differences of the envelope gradient, each point solved afresh: random pieces
 // (random modes, angles, held corners and tied actuators) of random, Go2-sized, Panda-sized and
-// rigid-feet problems, and the solutions' own pieces at perturbed angles.
+// rigid-feet problems, and the solutions' own pieces at perturbed angles. And the free-angle
+// Newton's shift carried between warm solves only.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -177,3 +178,35 @@ TEST(QpccPolish, AnalyticAngleHessianMatchesDifferencesOnRigidFeet) {
 }
 
 }  // namespace
+
+// The free-angle Newton carries its first Levenberg–Marquardt shift from one warm solve to the
+// next; a cold solve must not see it: after warm ticks of random nc = 16 (free angles on every
+// tick) and reset_warm_start(), the solve equals a fresh workspace's, bit for bit.
+TEST(QpccPolish, ColdSolveAfterWarmTicksEqualsAFreshOne) {
+  std::mt19937 rng(1234);
+  const Problem base = ciid::qpcc::test::random_problem(rng, 12, 16, 18, true);
+  const auto tick = [&](Problem& p, int k) {
+    p.b = base.b * (1 + 0.02 * std::sin(0.01 * k));
+    p.g = base.g;
+    p.g.array() += 0.005 * std::sin(0.02 * k);
+  };
+  Solver warm(base.dims());
+  warm.problem = base;
+  int free_angle_ticks = 0;
+  for (int k = 0; k < 20; ++k) {
+    tick(warm.problem, k);
+    warm.solve();
+    free_angle_ticks += warm.work.plm > 0;
+  }
+  ASSERT_GT(free_angle_ticks, 5);  // the shift was carried
+  warm.reset_warm_start();
+  tick(warm.problem, 20);
+  warm.solve();
+  Solver fresh(base.dims());
+  fresh.problem = warm.problem;
+  fresh.solve();
+  EXPECT_EQ(warm.results.status, fresh.results.status);
+  EXPECT_EQ(warm.results.iterations_inner, fresh.results.iterations_inner);
+  EXPECT_EQ(warm.results.lambda_a, fresh.results.lambda_a);
+  EXPECT_EQ(warm.results.lambda_c, fresh.results.lambda_c);
+}

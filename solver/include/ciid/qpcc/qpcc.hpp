@@ -222,6 +222,7 @@ struct Workspace {
   Eigen::VectorXd pu, pdu, pgu, pwv;        // n (nu used): u, step, ∇u f, scratch row
   Eigen::VectorXd pcv, pnu;                 // na + 5nc: row values, multipliers of the step
   std::vector<Eigen::Index> pthidx, prowg;  // nc: angle's index in u (−1 none); rows: index in pgrow
+  double plm = 0;  // its Levenberg–Marquardt shift at the first step of the last call (warm solves)
   // Set during the neighbourhood search only: its polishes may also tie a bound to the angles and
   // release the bounds of an inconsistent piece (the polishes of a plain solve fail fast there and
   // let the augmented Lagrangian go on, which more often ends solved).
