@@ -925,13 +925,12 @@ bool fd_angle_hessian(const Problem& p, const Settings& st, Workspace& w, const 
     if (solves >= st.polish_max_solves) return false;
     w.ptheta[a] = w.ptheta0[a] + kAngleStep;
     w.px_prev = w.px_save;
-    const bool ok = evaluate(p, w, tol, solves);
-    w.ptheta[a] = w.ptheta0[a];
-    if (!ok) return false;
+    if (!evaluate(p, w, tol, solves)) return false;  // (w.ptheta left as it is, as before)
     angle_gradients(p, w);
     for (Index b = 0; b < nc; ++b)
       if (has_angle(p, w, b)) w.pH(b, a) = (w.pgrad[b] - w.pgrad0[b]) / kAngleStep;
     if (w.ptied >= 0) w.pdh[a] = (tied_value(p, w) - h0) / kAngleStep;
+    w.ptheta[a] = w.ptheta0[a];
   }
   for (Index a = 0; a < nc; ++a)
     for (Index b = 0; b < a; ++b) w.pH(a, b) = w.pH(b, a) = 0.5 * (w.pH(a, b) + w.pH(b, a));
@@ -939,9 +938,11 @@ bool fd_angle_hessian(const Problem& p, const Settings& st, Workspace& w, const 
 }
 
 // The angle Hessian at the current solution (the base point saved in w.px_save, w.pgrad0,
-// w.ptheta0): analytic on the piece's factor, else by finite differences. Kp is free afterwards.
+// w.ptheta0): analytic on the piece's factor (Settings::polish_analytic_hessian), else by finite
+// differences. Kp is free afterwards.
 bool angle_hessian(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol, int& solves) {
-  const bool ok = analytic_angle_hessian(p, w, tol) || fd_angle_hessian(p, st, w, tol, solves);
+  const bool ok = (st.polish_analytic_hessian && analytic_angle_hessian(p, w, tol)) ||
+                  fd_angle_hessian(p, st, w, tol, solves);
   w.pfact_nz = w.pfact_ng = -1;
   return ok;
 }

@@ -34,6 +34,7 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
   const std::map<std::string, bool*> bools{{"warm_start", &s.warm_start},
                                            {"polish", &s.polish},
                                            {"polish_try_stick", &s.polish_try_stick},
+                                           {"polish_analytic_hessian", &s.polish_analytic_hessian},
                                            {"explore_cold", &s.explore_cold},
                                            {"explore_warm", &s.explore_warm}};
   for (const auto& kv : map) {

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <vector>
 
 #include "ciid/qpcc/qpcc.hpp"
 #include "polish.hpp"
@@ -209,4 +210,31 @@ TEST(QpccPolish, ColdSolveAfterWarmTicksEqualsAFreshOne) {
   EXPECT_EQ(warm.results.iterations_inner, fresh.results.iterations_inner);
   EXPECT_EQ(warm.results.lambda_a, fresh.results.lambda_a);
   EXPECT_EQ(warm.results.lambda_c, fresh.results.lambda_c);
+}
+
+// With the analytic Hessian on, a warm Go2-sized sequence (the bench's) reaches the same optima
+// as with differences, every tick solved, in fewer polish solves (one per sliding contact less on
+// every Newton step).
+TEST(QpccPolish, AnalyticHessianReachesTheSameOptimaInFewerSolves) {
+  std::mt19937 rng(1234);
+  const Problem base = ciid::qpcc::test::random_problem(rng, 12, 4, 18, true);
+  long solves[2] = {0, 0};
+  std::vector<double> objective[2];
+  for (const int analytic : {0, 1}) {
+    Solver s(base.dims());
+    s.problem = base;
+    s.settings.polish_analytic_hessian = analytic != 0;
+    for (int k = 0; k < 100; ++k) {
+      s.problem.b = base.b * (1 + 0.02 * std::sin(0.01 * k));
+      s.problem.g = base.g;
+      s.problem.g.array() += 0.005 * std::sin(0.02 * k);
+      ASSERT_EQ(s.solve(), Status::Solved) << "tick " << k << " analytic " << analytic;
+      solves[analytic] += s.results.polish_solves;
+      objective[analytic].push_back(s.results.objective);
+    }
+  }
+  for (std::size_t k = 0; k < objective[0].size(); ++k)
+    EXPECT_NEAR(objective[1][k], objective[0][k], 1e-6 * (1 + std::abs(objective[0][k]))) << "tick " << k;
+  std::printf("polish solves over 100 warm ticks: differences %ld, analytic %ld\n", solves[0], solves[1]);
+  EXPECT_LT(solves[1], solves[0]);
 }

@@ -130,6 +130,12 @@ struct Settings {
   // Off by default: the extra polish costs up to its whole solve budget on ticks with sliding
   // contacts (Panda nc = 4 warm median 9 -> 72 µs), and it did not make the sanding pad stop.
   bool polish_try_stick = false;
+  // The polish's Newton step on the sliding angles with the analytic Hessian of V(θ) (the piece's
+  // sensitivity, back-substituted on its own factor: no re-solve per sliding contact) instead of
+  // forward differences (one re-solve per sliding contact, accurate to ~1e-2). Off by default
+  // (session 8): with it the Franka sanding pad over the CAN path sticks (path 13.6 cm off, slide
+  // fraction 0), a case not understood yet; see docs/qpcc.md, "Angle Hessian".
+  bool polish_analytic_hessian = false;
   // Neighbourhood search after a solve: from the solution found, polish every piece that differs
   // in one contact's mode (sliding tried from several directions) and move to the best; repeat
   // while it improves. It finds the global optimum far more often (the problem is nonconvex) at
