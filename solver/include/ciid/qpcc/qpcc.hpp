@@ -130,6 +130,12 @@ struct Settings {
   // Off by default: the extra polish costs up to its whole solve budget on ticks with sliding
   // contacts (Panda nc = 4 warm median 9 -> 72 µs), and it did not make the sanding pad stop.
   bool polish_try_stick = false;
+  // The polish's Newton step on the sliding angles with the analytic Hessian of V(θ) (the piece's
+  // sensitivity, back-substituted on its own factor: no re-solve per sliding contact) instead of
+  // forward differences (one re-solve per sliding contact, accurate to ~1e-2). Off by default
+  // (session 8): with it the Franka sanding pad over the CAN path sticks (path 13.6 cm off, slide
+  // fraction 0), a case not understood yet; see docs/qpcc.md, "Angle Hessian".
+  bool polish_analytic_hessian = false;
   // Neighbourhood search after a solve: from the solution found, polish every piece that differs
   // in one contact's mode (sliding tried from several directions) and move to the best; repeat
   // while it improves. It finds the global optimum far more often (the problem is nonconvex) at
@@ -202,7 +208,15 @@ struct Workspace {
   Eigen::MatrixXd Kp;  // n × n: factor of Zᵀ Q0 Z + Aᵀ diag(ρ) A + εI (nz × nz used)
   Eigen::VectorXd px, px_prev, px_save, prhs, pres, ps;  // n, n, n, n, na + 5nc, 3nc
   Eigen::VectorXd pgrad, pgrad0, ptheta0;                // nc
-  Eigen::MatrixXd pH;                                    // nc × nc: angle Hessian (finite differences)
+  Eigen::MatrixXd pH;                                    // nc × nc: Hessian of V(θ) over the sliding angles
+  // The piece whose factor Kp holds (nz free variables, ng velocity rows in pA, penalties rho_r),
+  // left by the last successful solve of a piece's rows; −1 once Kp, pA or rho_r are reused. The
+  // analytic angle Hessian back-substitutes on that factor instead of re-solving the piece.
+  Eigen::Index pfact_nz = -1, pfact_ng = -1;
+  // Its sensitivities, one column per contact (sliding angles used): dz/dθ and its previous
+  // iterate (n × nc, nz used), ∂²L/∂z∂θ (n × nc), dπ/dθ, ∂c/∂θ and the rows' residual
+  // ((na + 5nc) × nc, ng used).
+  Eigen::MatrixXd psz, psz_prev, psb, psy, psc, psr;
   // An actuator bound held by the sliding angles instead of a row (when the piece has no room for
   // another row): index (−1 none) and side (−1 lower, +1 upper); with ∇ of its value in the angles.
   Eigen::Index ptied = -1;
@@ -214,6 +228,7 @@ struct Workspace {
   Eigen::VectorXd pu, pdu, pgu, pwv;        // n (nu used): u, step, ∇u f, scratch row
   Eigen::VectorXd pcv, pnu;                 // na + 5nc: row values, multipliers of the step
   std::vector<Eigen::Index> pthidx, prowg;  // nc: angle's index in u (−1 none); rows: index in pgrow
+  double plm = 0;  // its Levenberg–Marquardt shift at the first step of the last call (warm solves)
   // Set during the neighbourhood search only: its polishes may also tie a bound to the angles and
   // release the bounds of an inconsistent piece (the polishes of a plain solve fail fast there and
   // let the augmented Lagrangian go on, which more often ends solved).
