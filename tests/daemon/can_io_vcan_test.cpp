@@ -32,6 +32,45 @@ motors:
 safety: {motor_silent_ticks: 8, damping_time_s: 0.05}
 shutdown: {timeout_s: 1}
 )";
+
+// The emulated drivers, serviced by their own thread as ciid-sim does, until destroyed.
+class DriverThread {
+ public:
+  explicit DriverThread(ciid::hw::EmulatedRobot& robot)
+      : thread_([this, &robot] {
+          while (run_) {
+            robot.service(ciid::hw::monotonic_ns());
+            std::this_thread::sleep_for(50us);
+          }
+        }) {}
+  DriverThread(const DriverThread&) = delete;
+  DriverThread& operator=(const DriverThread&) = delete;
+  ~DriverThread() {
+    run_ = false;
+    thread_.join();
+  }
+
+ private:
+  std::atomic<bool> run_{true};
+  std::thread thread_;
+};
+
+// ciidd's core over CanIo with a joint_hold controller, one tick a millisecond.
+struct HoldDaemon {
+  explicit HoldDaemon(const DaemonConfig& cfg) : io(cfg), core(settings(cfg), io, ctrl) {}
+  static CoreSettings settings(const DaemonConfig& cfg) {
+    CoreSettings cs = make_core_settings(cfg);
+    cs.thresholds.state_deadline_ns = 1'000'000'000;  // the guest's timing is loose
+    return cs;
+  }
+  void tick() {
+    core.step(monotonic_now_ns());
+    std::this_thread::sleep_for(1ms);
+  }
+  CanIo io;
+  JointHoldController ctrl{std::vector<double>(3, 20.0), std::vector<double>(3, 1.0)};
+  DaemonCore core;
+};
 }  // namespace
 
 TEST(CanIoVcan, DrivesEmulatedMitMotors) {
@@ -49,23 +88,11 @@ TEST(CanIoVcan, DrivesEmulatedMitMotors) {
   const double v0[3] = {0.5, -0.8, 0.3};
   for (std::size_t i = 0; i < 3; ++i)
     robot.motor(robot.index_of(cfg.motors[i].joint)).set_joint_state(q0[i], v0[i]);
-  std::atomic<bool> run{true};
-  std::thread sim([&] {
-    while (run) {
-      robot.service(ciid::hw::monotonic_ns());
-      std::this_thread::sleep_for(50us);
-    }
-  });
-
-  CanIo io(cfg);
-  JointHoldController ctrl(std::vector<double>(3, 20.0), std::vector<double>(3, 1.0));
-  CoreSettings cs = make_core_settings(cfg);
-  cs.thresholds.state_deadline_ns = 1'000'000'000;  // the guest's timing is loose
-  DaemonCore core(cs, io, ctrl);
-  auto tick = [&] {
-    core.step(monotonic_now_ns());
-    std::this_thread::sleep_for(1ms);
-  };
+  const DriverThread drivers(robot);
+  HoldDaemon daemon(cfg);
+  CanIo& io = daemon.io;
+  DaemonCore& core = daemon.core;
+  auto tick = [&] { daemon.tick(); };
   for (int i = 0; i < 20; ++i) tick();
   ASSERT_TRUE(core.diagnostics().all_motors_valid);
   EXPECT_EQ(core.mode(), Mode::kConfigured);
@@ -118,8 +145,6 @@ TEST(CanIoVcan, DrivesEmulatedMitMotors) {
   EXPECT_FALSE(core.diagnostics().motors_enabled);
   EXPECT_FALSE(robot.motor(0).enabled());
   EXPECT_FALSE(robot.motor(2).enabled());
-  run = false;
-  sim.join();
 }
 
 // CubeMars drivers answer with 8 bytes (temperature, error code): `motors.N.reply_bytes: 8` makes the
@@ -192,23 +217,11 @@ TEST_P(CanIoVcanBusFault, OnlyTheFaultedBusIsLatchedTheOthersAreDampedThenDisabl
     drv[i] = robot.index_of(cfg.motors[i].joint);
     robot.motor(drv[i]).set_joint_state(q0[i], v0[i]);
   }
-  std::atomic<bool> run{true};
-  std::thread sim([&] {
-    while (run) {
-      robot.service(ciid::hw::monotonic_ns());
-      std::this_thread::sleep_for(50us);
-    }
-  });
-
-  CanIo io(cfg);
-  JointHoldController ctrl(std::vector<double>(3, 20.0), std::vector<double>(3, 1.0));
-  CoreSettings cs = make_core_settings(cfg);
-  cs.thresholds.state_deadline_ns = 1'000'000'000;  // the guest's timing is loose
-  DaemonCore core(cs, io, ctrl);
-  auto tick = [&] {
-    core.step(monotonic_now_ns());
-    std::this_thread::sleep_for(1ms);
-  };
+  const DriverThread drivers(robot);
+  HoldDaemon daemon(cfg);
+  CanIo& io = daemon.io;
+  DaemonCore& core = daemon.core;
+  auto tick = [&] { daemon.tick(); };
   for (int i = 0; i < 20; ++i) tick();
   core.requests().post(Request::kActivate);
   for (int i = 0; i < 20; ++i) tick();
@@ -271,8 +284,6 @@ TEST_P(CanIoVcanBusFault, OnlyTheFaultedBusIsLatchedTheOthersAreDampedThenDisabl
   EXPECT_EQ(damped, damping_ticks);
   tick();
   for (std::size_t i = 0; i < 3; ++i) EXPECT_FALSE(robot.motor(drv[i]).enabled()) << i;
-  run = false;
-  sim.join();
 }
 
 INSTANTIATE_TEST_SUITE_P(BusOffAndErrorPassive, CanIoVcanBusFault, ::testing::Bool(),
