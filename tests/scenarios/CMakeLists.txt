@@ -46,5 +46,7 @@ endfunction()
 ciid_add_can_scenario(go2_push ScenarioCan.Go2PushOverVcanWithinBounds 600)
 # go2_jumping with its stance task: 163 s with the boot here (session 8, host load 4-6).
 ciid_add_can_scenario(go2_jump ScenarioCan.Go2JumpOverVcanWithinBounds 600)
-# Not yet (DISABLED_ in scenario_can_test.cpp, reasons there): the sanding, the 7 cm jump. When the
-# sanding passes: ciid_add_can_scenario(franka_sanding ScenarioCan.FrankaSandingOverVcanWithinBounds 900).
+# The --set variation over CAN too: jump_height=0.07, 38 s with the boot here.
+ciid_add_can_scenario(go2_jump_7cm ScenarioCan.Go2JumpOverVcanWithinBoundsAt7cm 600)
+# Not yet (DISABLED_ in scenario_can_test.cpp, reasons there): the sanding. When it passes:
+# ciid_add_can_scenario(franka_sanding ScenarioCan.FrankaSandingOverVcanWithinBounds 900).

@@ -5,10 +5,10 @@
 // this binary through scripts/run-can-tests.sh (the QEMU guest on this host).
 //
 // What runs (one guest boot per scenario: tests/scenarios/CMakeLists.txt, ciid_add_can_scenario):
-// scenario_can_vm_go2_push, go2_standing_push, and scenario_can_vm_go2_jump, the nominal jump: every
-// bounded metric within its bound and none unavailable, the simulator's contacts back through the
-// base-state topic, the daemon's clean exit. The sanding and the 7 cm jump are DISABLED_ (reasons
-// at each test; measured in docs/scenarios.md).
+// scenario_can_vm_go2_push, go2_standing_push, and scenario_can_vm_go2_jump(_7cm), the nominal and
+// the 7 cm jump: every bounded metric within its bound and none unavailable, the simulator's
+// contacts back through the base-state topic, the daemon's clean exit. The sanding is DISABLED_
+// (reasons at the test; measured in docs/scenarios.md).
 // On a failure the logs' tails are printed: the guest's /tmp is gone after the run.
 #include <gtest/gtest.h>
 
@@ -124,9 +124,10 @@ void expect_jump(const nlohmann::json& s) {
   EXPECT_GT(m["flight_time"]["value"].get<double>(), 0.05);
 }
 
-// Not run (DISABLED_): the 7 cm jump (the --set variation the in-process tests run) over CAN: 3
-// contacts broken by the controller and 3 re-made (min 4 each), the same counts in two guest runs.
-TEST(ScenarioCan, DISABLED_Go2JumpOverVcanWithinBoundsAt7cm) {
+// The 7 cm jump (the --set variation the in-process tests run) over CAN (CTest
+// scenario_can_vm_go2_jump_7cm): every bound, 4 broken, 4 re-made, landing 0.058 rad (session 8;
+// before the stance task 3 broken and 3 re-made). The host's CAN link gives the same figures.
+TEST(ScenarioCan, Go2JumpOverVcanWithinBoundsAt7cm) {
   const nlohmann::json s = run_checked("go2_jumping", " --set jump_height=0.07");
   ASSERT_FALSE(s.is_null());
   EXPECT_EQ(s["ticks"].get<int>(), 1997);  // 2 s: 2001 daemon ticks less tick 0 and the last two
