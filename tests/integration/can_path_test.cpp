@@ -533,8 +533,9 @@ TEST(CanPathScenario, FrankaSandingOnTheRawReadingsLosesTheTable) {
 // spheres without normal velocity) it met every bound, nominal and at 30 N, until session 8 made
 // the link do what ciidd does at tick 0 (no reply, so no controller and no torque; the script's
 // clock k·Δt): the link now gives the processes' torques over vcan to 2e-9 N·m
-// (CanPathVcan.DISABLED_LinkMatchesCiiddAndCiidSimOverVcan) and the nominal run misses (force max
-// 28 N, tilt 0.078 rad), as in the guest (force max 15 N, in contact 0.89). The pass was one
+// (CanPathVcan.DISABLED_LinkMatchesCiiddAndCiidSimOverVcan) and the nominal 8 s run misses (force
+// max 330 N, in contact 0.79, path max 56 mm), as the guest's 7.5 s run does (force max 15 N, in
+// contact 0.89; the two part at tick 978 on the arithmetic's last bits). The pass was one
 // outcome of a chaotic run: 0 of 9 runs with a perturbed parameter (force 20 ± 0.001, speed
 // 0.0501, table height ± 0.1 mm, mu 0.39 / 0.41, force 15 / 25) met every bound, each a different
 // failure (force spikes of 0.1-0.9 kN, the pad off the table, or stuck at the cone's edge and
