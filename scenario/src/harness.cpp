@@ -295,16 +295,14 @@ void Harness::tick() {
     // DDS and CAN (the scene's), not on what a link measured of it.
     initial_.q = sim_->q();
     initial_.v = sim_->v();
-    script_->update(tick_, t_script, initial_);
-    if (link_ != nullptr && !link_->commands_first_tick()) {
-      ++tick_;
-      applied_.setZero();
-      sim_->set_torque(applied_);
-      sim_->step();
-      return;
-    }
-  } else {
-    script_->update(tick_, t_script, state_);
+  }
+  script_->update(tick_, t_script, tick_ == 0 ? initial_ : state_);
+  if (tick_ == 0 && link_ != nullptr && !link_->commands_first_tick()) {
+    ++tick_;
+    applied_.setZero();
+    sim_->set_torque(applied_);
+    sim_->step();
+    return;
   }
   ctrl_->step(state_, script_->targets(), cmd_);
   const double dt = ctrl_->settings().dt;

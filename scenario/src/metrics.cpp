@@ -124,6 +124,14 @@ struct Ctx {
     }
     return tr.col(name);
   }
+  // The script phase named `name` (its value in the trace's phase column; the last of that name).
+  int phase_index(const std::string& name) const {
+    int idx = -1;
+    for (std::size_t k = 0; k < sc.phases.size(); ++k)
+      if (sc.phases[k].name == name) idx = static_cast<int>(k);
+    if (idx < 0) fail("no script phase '" + name + "'");
+    return idx;
+  }
   // Ticks in the metric's phases (all if none listed), minus the first `skip` s of each phase.
   std::vector<bool> selected() const {
     std::vector<bool> sel(n, true);
@@ -131,14 +139,7 @@ struct Ctx {
     const std::vector<double>& t = tr.col("t");
     std::set<int> want;
     if (const YAML::Node ps = m.params["phases"]) {
-      for (const auto& p : ps) {
-        const std::string name = p.as<std::string>();
-        int idx = -1;
-        for (std::size_t k = 0; k < sc.phases.size(); ++k)
-          if (sc.phases[k].name == name) idx = static_cast<int>(k);
-        if (idx < 0) fail("no script phase '" + name + "'");
-        want.insert(idx);
-      }
+      for (const auto& p : ps) want.insert(phase_index(p.as<std::string>()));
     }
     const double skip = num("skip", 0.0);
     double t_enter = 0.0;
@@ -256,11 +257,7 @@ double compute(const Ctx& c) {
     return mx;
   }
   if (k == "phase_duration") {  // how long the script stayed in one phase (an `until:` phase's end)
-    const std::string name = c.str("phase");
-    int idx = -1;
-    for (std::size_t p = 0; p < c.sc.phases.size(); ++p)
-      if (c.sc.phases[p].name == name) idx = static_cast<int>(p);
-    if (idx < 0) c.fail("no script phase '" + name + "'");
+    const int idx = c.phase_index(c.str("phase"));
     const std::vector<double>& ph = tr.col("phase");
     const auto ticks = std::count(ph.begin(), ph.end(), static_cast<double>(idx));
     // A phase the run never reached has no duration: it fails a bound.
