@@ -25,6 +25,7 @@
 #include "ciid/sim/scene.hpp"
 #include "go2_standing.hpp"
 #include "test_paths.hpp"
+#include "trace_csv.hpp"
 
 using namespace ciid;
 using namespace ciid::daemon;
@@ -556,39 +557,6 @@ TEST(CanPathScenario, DISABLED_FrankaSandingWithinBoundsOnTheQuantizedOneTickOld
 }
 
 // ---- the link against the processes over vcan (in the QEMU guest) --------------------------------
-namespace {
-
-// The daemon's trace CSV (`ciid record`): one row per daemon tick, the motors' torques tau0.. in
-// the motor table's order (the scenario's joint order for the Panda).
-std::vector<std::vector<double>> read_daemon_torques(const std::filesystem::path& file, int n,
-                                                     std::vector<double>& t) {
-  std::ifstream in(file);
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> head;
-  for (std::stringstream ss(line); std::getline(ss, line, ',');) head.push_back(line);
-  const auto col = [&](const std::string& name) {
-    const auto it = std::find(head.begin(), head.end(), name);
-    EXPECT_NE(it, head.end()) << name << " not in " << file;
-    return static_cast<std::size_t>(it - head.begin());
-  };
-  const std::size_t ct = col("time");
-  std::vector<std::size_t> ctau;
-  for (int j = 0; j < n; ++j) ctau.push_back(col("tau" + std::to_string(j)));
-  std::vector<std::vector<double>> out;
-  while (std::getline(in, line)) {
-    std::vector<std::string> f;
-    for (std::stringstream ss(line); std::getline(ss, line, ',');) f.push_back(line);
-    if (f.size() < head.size()) continue;
-    t.push_back(std::stod(f[ct]));
-    std::vector<double> row;
-    for (std::size_t c : ctau) row.push_back(std::stod(f[c]));
-    out.push_back(std::move(row));
-  }
-  return out;
-}
-
-}  // namespace
 
 // The harness's CAN link is what ciidd and ciid-sim do over vcan: the sanding's first 0.9 s (settle,
 // approach, touch; the MIT readings one tick old, the daemon's tick 0 without a reply or a torque)
@@ -606,8 +574,14 @@ TEST(CanPathVcan, DISABLED_LinkMatchesCiiddAndCiidSimOverVcan) {
                           out.string() + " > " + out.string() + ".log 2>&1";
   // The summary's metrics select no tick in 0.9 s (exit status 2): the trace is what is compared.
   (void)std::system(cmd.c_str());
-  std::vector<double> t;
-  const auto daemon = read_daemon_torques(out / "daemon_trace.csv", 7, t);
+  // The daemon's trace (`ciid record`): one row per daemon tick, the motors' torques tau0.. in the
+  // motor table's order (the Panda's joint order).
+  const test::Csv daemon = test::read_csv((out / "daemon_trace.csv").string());
+  const int col_t = daemon.col("time");
+  std::vector<int> col_tau;
+  for (int j = 0; j < 7; ++j) col_tau.push_back(daemon.col("tau" + std::to_string(j)));
+  ASSERT_GE(col_t, 0);
+  for (int c : col_tau) ASSERT_GE(c, 0);
   const ScenarioRun link = run_scenario("franka_sanding", {"duration=0.9"}, {true, true, true}, true, false);
   const scenario::Trace& tr = link.trace;
   std::vector<int> tau_cols;  // the controller's joint order: the Panda's motor table's
@@ -615,15 +589,14 @@ TEST(CanPathVcan, DISABLED_LinkMatchesCiiddAndCiidSimOverVcan) {
     if (tr.names()[c].rfind("tau_", 0) == 0) tau_cols.push_back(static_cast<int>(c));
   ASSERT_EQ(tau_cols.size(), 7u);
   // Daemon row 0 is tick 0 (no controller); the harness records from tick 1.
-  ASSERT_GE(daemon.size(), tr.rows() + 1) << "see " << out << ".log";
+  ASSERT_GE(daemon.rows.size(), tr.rows() + 1) << "see " << out << ".log";
   ASSERT_EQ(tr.rows(), 899u);
   double worst = 0;
   std::size_t worst_row = 0;
   for (std::size_t k = 0; k < tr.rows(); ++k) {
-    ASSERT_NEAR(t[k + 1], tr.col("t")[k], 1e-9);
-    for (int j = 0; j < 7; ++j) {
-      const double d = std::abs(daemon[k + 1][static_cast<std::size_t>(j)] -
-                                tr.col(tau_cols[static_cast<std::size_t>(j)])[k]);
+    ASSERT_NEAR(daemon.num(k + 1, col_t), tr.col("t")[k], 1e-9);
+    for (std::size_t j = 0; j < 7; ++j) {
+      const double d = std::abs(daemon.num(k + 1, col_tau[j]) - tr.col(tau_cols[j])[k]);
       if (d > worst) {
         worst = d;
         worst_row = k;

@@ -14,6 +14,7 @@
 #include "go2_standing.hpp"
 #include "process.hpp"
 #include "test_paths.hpp"
+#include "trace_csv.hpp"
 
 namespace ciid::test::lockstep {
 
@@ -73,37 +74,9 @@ inline void stop_pair(Pair& p) {
   ciid::test::wait_exit(p.sim, 30s);
 }
 
-struct Csv {
-  std::vector<std::string> header;
-  std::vector<std::vector<std::string>> rows;
-  int col(const std::string& name) const {
-    for (std::size_t i = 0; i < header.size(); ++i)
-      if (header[i] == name) return static_cast<int>(i);
-    return -1;
-  }
-  double num(std::size_t row, int c) const {
-    const std::string& s = rows[row][static_cast<std::size_t>(c)];
-    return s.empty() ? std::nan("") : std::stod(s);
-  }
-};
-
-inline Csv read_csv(const std::string& path) {
-  Csv c;
-  std::istringstream in(ciid::test::read_file(path));
-  std::string line;
-  auto split = [](const std::string& l) {
-    std::vector<std::string> out;
-    std::string cell;
-    std::istringstream ls(l);
-    while (std::getline(ls, cell, ',')) out.push_back(cell);
-    if (!l.empty() && l.back() == ',') out.emplace_back();
-    return out;
-  };
-  if (std::getline(in, line)) c.header = split(line);
-  while (std::getline(in, line))
-    if (!line.empty()) c.rows.push_back(split(line));
-  return c;
-}
+// The recorder's CSV (trace_csv.hpp), as these checks have always read it.
+using ciid::test::Csv;
+using ciid::test::read_csv;
 
 // Everything one run must show on its own. Rows before `first_active` are only checked for
 // completeness (over CAN tick 0 has no motor reply yet, so the daemon activates at tick 1).

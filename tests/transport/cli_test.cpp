@@ -20,14 +20,6 @@ using namespace std::chrono_literals;
 
 namespace {
 
-tr::ParticipantOptions options() {
-  tr::ParticipantOptions o;
-  o.domain = ciid::test::test_domain();
-  o.ns = ciid::test::test_namespace();
-  o.name = "cli_test";
-  return o;
-}
-
 PeerProcess ciid_cli(std::vector<std::string> args) {
   std::vector<std::string> all{CIID_CLI};
   all.insert(all.end(), args.begin(), args.end());
@@ -90,7 +82,7 @@ TEST(Cli, SubcommandsSayClearlyWhenNobodyIsThere) {
 }
 
 TEST(Cli, ModeRequestReachesTheDaemonSide) {
-  tr::Participant p(options());
+  tr::Participant p(ciid::test::test_participant("cli_test"));
   tr::Subscriber<msg::ModeRequest> mode(p);
   auto cli = ciid_cli({"mode", "estop"});
   const std::string out = cli.read_all(20s);
@@ -103,7 +95,7 @@ TEST(Cli, ModeRequestReachesTheDaemonSide) {
 }
 
 TEST(Cli, TargetFromOptionsAndStreamedWaypoints) {
-  tr::Participant p(options());
+  tr::Participant p(ciid::test::test_participant("cli_test"));
   tr::SubscriberOptions<msg::TaskTargets> so;
   so.queue = true;
   tr::Subscriber<msg::TaskTargets> targets(p, so);
@@ -170,7 +162,7 @@ TEST(Cli, TargetFromOptionsAndStreamedWaypoints) {
 // --at-tick and tick-stamped waypoints go on rt/ciid/target_schedule, every one kept and in order
 // (more than the topic's KEEP_LAST 10 at once), each stamped with its daemon tick.
 TEST(Cli, ScheduledTargetsCarryTheirTick) {
-  tr::Participant p(options());
+  tr::Participant p(ciid::test::test_participant("cli_test"));
   tr::SubscriberOptions<msg::TaskTargets> so;
   so.topic = tr::kTargetScheduleTopic;
   so.queue = true;
@@ -236,7 +228,7 @@ TEST(Cli, ScheduledTargetsCarryTheirTick) {
 }
 
 TEST(Cli, EchoPrintsSamplesAsJson) {
-  tr::Participant p(options());
+  tr::Participant p(ciid::test::test_participant("cli_test"));
   Streamer<msg::RobotState> state(p, 10ms);
   auto cli = ciid_cli({"echo", "state", "--count", "2"});
   const std::string out = cli.read_all(20s);
@@ -259,7 +251,7 @@ TEST(Cli, EchoPrintsSamplesAsJson) {
 }
 
 TEST(Cli, RecordWritesOneCsvRowPerTick) {
-  tr::Participant p(options());
+  tr::Participant p(ciid::test::test_participant("cli_test"));
   Streamer<msg::Trace> trace(p, 1ms);
   const auto csv = temp_file("trace.csv");
   auto cli = ciid_cli({"record", "--duration", "0.5", "--out", csv.string()});
@@ -298,7 +290,7 @@ TEST(Cli, RecordWritesOneCsvRowPerTick) {
 }
 
 TEST(Cli, MonitorShowsDiagnosticsAndExitsCleanlyOnCtrlC) {
-  tr::Participant p(options());
+  tr::Participant p(ciid::test::test_participant("cli_test"));
   Streamer<msg::Diagnostics> diag(p, 50ms);
   auto cli = ciid_cli({"monitor", "--refresh", "10"});
   auto first = cli.wait_for_line("ciid monitor", 20s);

@@ -20,21 +20,9 @@ namespace msg = ciid::transport::msg;
 using namespace std::chrono_literals;
 using tr::Reject;
 
-namespace {
-
-tr::ParticipantOptions options(const char* name) {
-  tr::ParticipantOptions o;
-  o.domain = ciid::test::test_domain();
-  o.ns = ciid::test::test_namespace();
-  o.name = name;
-  return o;
-}
-
-}  // namespace
-
 TEST(Endpoints, BadSamplesAreRejectedCountedAndNeverReachTheLoopBuffer) {
-  tr::Participant sender(options("sender"));
-  tr::Participant receiver(options("receiver"));
+  tr::Participant sender(ciid::test::test_participant("sender"));
+  tr::Participant receiver(ciid::test::test_participant("receiver"));
   tr::Limits limits;
   limits.joints = 12;
   limits.max_kp = 500;
@@ -108,8 +96,8 @@ TEST(Endpoints, BadSamplesAreRejectedCountedAndNeverReachTheLoopBuffer) {
 }
 
 TEST(Endpoints, LoopSideReadsAndPublishesWithoutAllocating) {
-  tr::Participant a(options("a"));
-  tr::Participant b(options("b"));
+  tr::Participant a(ciid::test::test_participant("a"));
+  tr::Participant b(ciid::test::test_participant("b"));
   tr::Subscriber<msg::RobotState> state(b);
   tr::Publisher<msg::RobotState> pub(a);
   tr::Publisher<msg::Trace> trace(b);
@@ -150,8 +138,8 @@ TEST(Endpoints, LoopSideReadsAndPublishesWithoutAllocating) {
 }
 
 TEST(Endpoints, PublishGoesThroughThePublisherThreadInOrder) {
-  tr::Participant a(options("a"));
-  tr::Participant b(options("b"));
+  tr::Participant a(ciid::test::test_participant("a"));
+  tr::Participant b(ciid::test::test_participant("b"));
   const tr::TopicSpec topic{"ciid/diagnostics_order", tr::QosClass::diagnostics};
   tr::SubscriberOptions<msg::Diagnostics> sub_options;
   sub_options.topic = topic;
@@ -178,8 +166,8 @@ TEST(Endpoints, PublishGoesThroughThePublisherThreadInOrder) {
 // in order (a VOLATILE reader matching late acknowledges them without delivering them).
 TEST(Endpoints, QueuedSamplesWrittenBeforeTheReaderMatchedStillArrive) {
   EXPECT_EQ(tr::kTargetScheduleTopic.qos, tr::QosClass::queued);
-  tr::Participant a(options("a"));
-  tr::Participant b(options("b"));
+  tr::Participant a(ciid::test::test_participant("a"));
+  tr::Participant b(ciid::test::test_participant("b"));
   const tr::TopicSpec topic{"ciid/queued_late_reader", tr::QosClass::queued};
   tr::Publisher<msg::TaskTargets> pub(a, tr::PublisherOptions{topic});
   msg::TaskTargets t;
@@ -204,7 +192,7 @@ TEST(Endpoints, QueuedSamplesWrittenBeforeTheReaderMatchedStillArrive) {
 }
 
 TEST(Endpoints, ProfileErrorsNameFileAndKey) {
-  tr::ParticipantOptions o = options("bad");
+  tr::ParticipantOptions o = ciid::test::test_participant("bad");
   o.profile_file = "/nonexistent/profile.xml";
   try {
     tr::Participant p(o);
@@ -241,10 +229,10 @@ TEST(Endpoints, EightParticipantsOnOneDomainAllFindEachOther) {
   std::vector<std::unique_ptr<tr::Participant>> participants;
   std::vector<std::unique_ptr<tr::Subscriber<msg::RobotState>>> subscribers;
   for (int i = 0; i < 7; ++i) {
-    participants.push_back(std::make_unique<tr::Participant>(options("many")));
+    participants.push_back(std::make_unique<tr::Participant>(ciid::test::test_participant("many")));
     subscribers.push_back(std::make_unique<tr::Subscriber<msg::RobotState>>(*participants.back()));
   }
-  tr::Participant last(options("last"));
+  tr::Participant last(ciid::test::test_participant("last"));
   tr::Publisher<msg::RobotState> pub(last);
   EXPECT_TRUE(pub.wait_for_matched(7, 20s)) << "matched " << pub.matched() << " of 7";
 }

@@ -29,14 +29,6 @@ namespace {
 // surface in the writer's write() instead).
 const bool kIntraprocessOff = (tr::set_intraprocess_delivery(false), true);
 
-tr::ParticipantOptions options(const char* name) {
-  tr::ParticipantOptions o;
-  o.domain = ciid::test::test_domain();
-  o.ns = ciid::test::test_namespace();
-  o.name = name;
-  return o;
-}
-
 enum class Corruption { none, encapsulation, truncated };
 std::atomic<Corruption> g_corrupt{Corruption::none};
 
@@ -72,9 +64,9 @@ const tr::TopicSpec kTopic{"ciid/listener_faults", tr::QosClass::diagnostics};
 class UndecodablePayload : public ::testing::TestWithParam<Corruption> {};
 
 TEST_P(UndecodablePayload, IsDroppedCountedAndTheNextSampleArrives) {
-  tr::Participant receiver(options("receiver"));
+  tr::Participant receiver(ciid::test::test_participant("receiver"));
   tr::Subscriber<msg::ModeRequest> sub(receiver, tr::SubscriberOptions<msg::ModeRequest>{.topic = kTopic});
-  tr::Participant sender(options("sender"));
+  tr::Participant sender(ciid::test::test_participant("sender"));
   // Registered first, so the publisher's own registration of the type name is discarded.
   sender.topic(kTopic, std::make_unique<CorruptingModeRequestType>());
   tr::Publisher<msg::ModeRequest> pub(sender, tr::PublisherOptions{kTopic});
@@ -117,10 +109,10 @@ INSTANTIATE_TEST_SUITE_P(BadEncapsulationAndTruncated, UndecodablePayload,
 // fastcdr's exception leaves take_next_sample() itself: the listener's outer catch counts it and
 // the process goes on.
 TEST(ListenerExceptions, AnExceptionOutOfTakeIsCaughtAndCounted) {
-  tr::Participant receiver(options("receiver"));
+  tr::Participant receiver(ciid::test::test_participant("receiver"));
   receiver.topic(kTopic, std::make_unique<msg::ModeRequestPubSubType>());
   tr::Subscriber<msg::ModeRequest> sub(receiver, tr::SubscriberOptions<msg::ModeRequest>{.topic = kTopic});
-  tr::Participant sender(options("sender"));
+  tr::Participant sender(ciid::test::test_participant("sender"));
   sender.topic(kTopic, std::make_unique<CorruptingModeRequestType>());
   tr::Publisher<msg::ModeRequest> pub(sender, tr::PublisherOptions{kTopic});
   ASSERT_TRUE(pub.wait_for_matched(1, 10s));
@@ -143,7 +135,7 @@ TEST(ListenerExceptions, AnExceptionOutOfTakeIsCaughtAndCounted) {
 }
 
 TEST(ListenerExceptions, ThrowingValidatorAndOnSampleAreCaughtAndCounted) {
-  tr::Participant receiver(options("receiver"));
+  tr::Participant receiver(ciid::test::test_participant("receiver"));
   tr::SubscriberOptions<msg::ModeRequest> so;
   so.topic = kTopic;
   so.validator = [](const msg::ModeRequest& r) {
@@ -156,7 +148,7 @@ TEST(ListenerExceptions, ThrowingValidatorAndOnSampleAreCaughtAndCounted) {
     if (r.header().seq() == 3) throw std::runtime_error("on_sample failed");
   };
   tr::Subscriber<msg::ModeRequest> sub(receiver, so);
-  tr::Participant sender(options("sender"));
+  tr::Participant sender(ciid::test::test_participant("sender"));
   tr::Publisher<msg::ModeRequest> pub(sender, tr::PublisherOptions{kTopic});
   ASSERT_TRUE(pub.wait_for_matched(1, 10s));
   ASSERT_TRUE(sub.wait_for_matched(1, 10s));

@@ -23,14 +23,6 @@ using namespace std::chrono_literals;
 
 namespace {
 
-tr::ParticipantOptions options() {
-  tr::ParticipantOptions o;
-  o.domain = ciid::test::test_domain();
-  o.ns = ciid::test::test_namespace();
-  o.name = "loopback_test";
-  return o;
-}
-
 PeerProcess spawn_peer(const std::string& role, const std::string& count = "") {
   std::vector<std::string> args{TRANSPORT_PEER, role, std::to_string(ciid::test::test_domain()),
                                 ciid::test::test_namespace()};
@@ -67,7 +59,7 @@ void expect_round_trip(tr::Participant& p, const std::string& echo_name, std::ui
 }  // namespace
 
 TEST(Loopback, EveryTypeCrossesTwoProcessesAndComesBackIntact) {
-  tr::Participant p(options());
+  tr::Participant p(ciid::test::test_participant("loopback_test"));
   auto peer = spawn_peer("echo");
   ASSERT_TRUE(peer.wait_for_line("ready", 40s));
   expect_round_trip<msg::RobotState>(p, "echo/state", 11);
@@ -84,7 +76,7 @@ TEST(Loopback, LateJoinerReceivesTheLastTargetAndMode) {
   ASSERT_TRUE(peer.wait_for_line("ready", 40s));
   // The subscriber exists only after both targets were written: TRANSIENT_LOCAL KEEP_LAST 1 must
   // deliver the second one, and only it.
-  tr::Participant p(options());
+  tr::Participant p(ciid::test::test_participant("loopback_test"));
   tr::Subscriber<msg::TaskTargets> targets(p);
   tr::Subscriber<msg::ModeRequest> mode(p);
   ASSERT_TRUE(targets.wait_for_accepted(1, 10s));
@@ -103,7 +95,7 @@ TEST(Loopback, LateJoinerReceivesTheLastTargetAndMode) {
 }
 
 TEST(Loopback, StateAt1kHzFor10SecondsIsCountedWithoutLoss) {
-  tr::Participant p(options());
+  tr::Participant p(ciid::test::test_participant("loopback_test"));
   tr::Subscriber<msg::RobotState> state(p);
   // How late a 1 ms sleeper in this process wakes: with the sender's own figure, it tells an idle
   // machine from one so loaded that no user-space thread is scheduled in time.
@@ -160,7 +152,7 @@ TEST(Loopback, StateAt1kHzFor10SecondsIsCountedWithoutLoss) {
 }
 
 TEST(Loopback, SigkillIsSeenAsLivelinessLostAndARestartedPublisherIsMatchedAgain) {
-  tr::Participant p(options());
+  tr::Participant p(ciid::test::test_participant("loopback_test"));
   tr::Subscriber<msg::RobotState> state(p);
   {
     auto first = spawn_peer("stream", "0");

@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "ciid/transport/participant.hpp"
+
 extern char** environ;
 
 namespace ciid::test {
@@ -130,5 +132,13 @@ class PeerProcess {
 // one test case) then never see each other's traffic.
 inline std::uint32_t test_domain() { return 20 + static_cast<std::uint32_t>(getpid()) % 200; }
 inline std::string test_namespace() { return "t" + std::to_string(getpid()); }
+// Participant options on this process's domain and namespace, named `name` in discovery.
+inline ciid::transport::ParticipantOptions test_participant(const char* name) {
+  ciid::transport::ParticipantOptions o;
+  o.domain = test_domain();
+  o.ns = test_namespace();
+  o.name = name;
+  return o;
+}
 
 }  // namespace ciid::test
