@@ -28,6 +28,11 @@ solver:
   # orientation weight below must be high enough that the pad does not creep at rest
   # (docs/controller.md, "Status").
   polish: true
+  # A warm start keeps a sticking pad sticking while its force stays inside the cone, which with
+  # cheap torques it does while the path pulls the pad away: on a one-tick-old state the pad never
+  # slid (path 13 cm off). The check polishes the sliding piece too when the no-slip rows pull.
+  polish_try_slide: true
+  polish_slide_threshold: 1.0e-6
 tasks:
   - name: pad_xy
     type: frame_position

@@ -285,11 +285,12 @@ TEST(DaemonConfig, ControllerSolverOverridesTheControllerFilesQpccSettings) {
   const ciid::qpcc::Settings file_settings = plain->controller().settings().solver;
   EXPECT_FALSE(file_settings.polish_try_stick) << "the test needs the default off";
 
-  const auto over = make_controller(
-      load_config(path, {"controller.solver.polish_try_stick=true", "controller.solver.penalty_max=1e7",
-                         "controller.solver.bcl_alpha=0.2", "controller.solver.bcl_beta=0.8",
-                         "controller.solver.bcl_eta_init=5", "controller.solver.bcl_omega_init=0.5",
-                         "controller.solver.max_iter=77", "controller.solver.explore_warm=true"}));
+  const auto over = make_controller(load_config(
+      path, {"controller.solver.polish_try_stick=true", "controller.solver.penalty_max=1e7",
+             "controller.solver.bcl_alpha=0.2", "controller.solver.bcl_beta=0.8",
+             "controller.solver.bcl_eta_init=5", "controller.solver.bcl_omega_init=0.5",
+             "controller.solver.max_iter=77", "controller.solver.explore_warm=true",
+             "controller.solver.polish_try_slide=true", "controller.solver.polish_slide_threshold=1e-5"}));
   const ciid::qpcc::Settings s = dynamic_cast<QpccController&>(*over).controller().settings().solver;
   EXPECT_TRUE(s.polish_try_stick);
   EXPECT_EQ(s.penalty_max, 1e7);
@@ -299,6 +300,8 @@ TEST(DaemonConfig, ControllerSolverOverridesTheControllerFilesQpccSettings) {
   EXPECT_EQ(s.bcl_omega_init, 0.5);
   EXPECT_EQ(s.max_iter, 77);
   EXPECT_TRUE(s.explore_warm);
+  EXPECT_TRUE(s.polish_try_slide);
+  EXPECT_EQ(s.polish_slide_threshold, 1e-5);
   // Not named: the controller file's values.
   EXPECT_EQ(s.eps_abs, file_settings.eps_abs);
   EXPECT_EQ(s.polish, file_settings.polish);
@@ -316,6 +319,9 @@ TEST(DaemonConfig, ControllerSolverOverridesTheControllerFilesQpccSettings) {
   EXPECT_NE(error_of({"controller.solver.polish_try_stik=true"}).find("controller.solver.polish_try_stik"),
             std::string::npos);
   EXPECT_NE(error_of({"controller.solver.polish_try_stick=maybe"}).find("expected true or false"),
+            std::string::npos);
+  EXPECT_NE(error_of({"controller.solver.polish_slide_threshold=-1"})
+                .find("controller.solver.polish_slide_threshold"),
             std::string::npos);
   EXPECT_NE(error_of({"controller.solver.max_iter=1.5"}).find("controller.solver.max_iter"),
             std::string::npos);

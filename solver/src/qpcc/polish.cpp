@@ -1394,6 +1394,43 @@ bool try_stick(const Problem& p, const Settings& st, Workspace& w, int& solves) 
   return false;
 }
 
+bool try_slide(const Problem& p, const Settings& st, Workspace& w, int& solves) noexcept {
+  const Index na = w.dims.na, nc = w.dims.nc;
+  if (nc == 0) return false;
+  // The scale of the polish's stationarity tolerance (update_tolerances).
+  const double base = std::max(w.Q0.diagonal().mean(), 1e-300);
+  const double threshold = st.polish_slide_threshold * std::max(inf_norm(w.q0), base * inf_norm(w.xhat));
+  // A loaded sticking contact's pull to slip, |y_σ,T| (0 for the others).
+  const auto pull = [&](Index j) {
+    const Mode m = w.pmodes[uz(j)];
+    const bool sticking = m == Mode::Stick || (m == Mode::Slide && w.pcorner[uz(j)] != 0);
+    return sticking && p.mu[j] > 0 && w.xhat[na + 3 * j + 2] > 0 ? std::hypot(w.ys[3 * j], w.ys[3 * j + 1])
+                                                                 : 0.0;
+  };
+  double largest = 0;
+  for (Index j = 0; j < nc; ++j) largest = std::max(largest, pull(j));
+  if (!(largest > threshold)) return false;
+  const double f0 = objective_at_copies(w);
+  save_best(w);
+  // Contacts on one rigid body (the pad's spheres) share the pull among redundant rows in no
+  // particular way, and one of them sliding alone cannot move the body: every loaded sticking
+  // contact pulled within a factor of 100 of the largest slides, along its own pull (on these rows
+  // the objective falls along y_σ,T: the held corner's release test in correct_guess).
+  for (Index j = 0; j < nc; ++j) {
+    if (!(pull(j) > 0.01 * largest)) continue;
+    w.ptheta[j] = std::atan2(w.ys[3 * j + 1], w.ys[3 * j]);
+    w.pmodes[uz(j)] = Mode::Slide;
+    w.pcorner[uz(j)] = 0;
+  }
+  w.polish_valid = true;
+  const PolishOutcome po = polish(p, st, w);
+  solves += po.solves;
+  if (po.success && objective_at_copies(w) < f0 - 1e-12 * (1 + std::abs(f0))) return true;
+  restore_best(w);
+  w.polish_valid = true;
+  return false;
+}
+
 bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best, int& solves,
              int& pieces) noexcept {
   const Index nc = w.dims.nc;

@@ -40,6 +40,13 @@ bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best,
 // search's best-solution store.
 bool try_stick(const Problem& p, const Settings& st, Workspace& w, int& solves) noexcept;
 
+// After a successful polish with sticking contacts (inside the cone or held on its boundary) whose
+// no-slip multipliers y_σ,T exceed Settings::polish_slide_threshold (relative): polishes the piece
+// where those contacts slide along y_σ,T (the slip that lowers the objective) and keeps it when its
+// objective is lower. The polish leaves a stick piece only when its force leaves the cone, which
+// with cheap torques it need not do while a task pulls the body along. True when replaced.
+bool try_slide(const Problem& p, const Settings& st, Workspace& w, int& solves) noexcept;
+
 // ½ x̂ᵀ Q0 x̂ − q0ᵀ x̂ (the objective without its constant) at w.xhat; uses w.prhs as scratch.
 double objective_at_copies(Workspace& w) noexcept;
 

@@ -22,7 +22,8 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
                                             {"bcl_eta_init", &s.bcl_eta_init},
                                             {"bcl_omega_init", &s.bcl_omega_init},
                                             {"bcl_restart_ratio", &s.bcl_restart_ratio},
-                                            {"mode_penalty_ratio", &s.mode_penalty_ratio}};
+                                            {"mode_penalty_ratio", &s.mode_penalty_ratio},
+                                            {"polish_slide_threshold", &s.polish_slide_threshold}};
   const std::map<std::string, int*> ints{{"max_iter", &s.max_iter},
                                          {"max_outer_iter", &s.max_outer_iter},
                                          {"max_inner_iter", &s.max_inner_iter},
@@ -34,6 +35,7 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
   const std::map<std::string, bool*> bools{{"warm_start", &s.warm_start},
                                            {"polish", &s.polish},
                                            {"polish_try_stick", &s.polish_try_stick},
+                                           {"polish_try_slide", &s.polish_try_slide},
                                            {"polish_analytic_hessian", &s.polish_analytic_hessian},
                                            {"explore_cold", &s.explore_cold},
                                            {"explore_warm", &s.explore_warm}};
@@ -67,6 +69,7 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
   if (!(s.mode_penalty_ratio >= 1)) bad("mode_penalty_ratio", "must be >= 1");
   if (s.polish_stable_iter <= 0) bad("polish_stable_iter", "must be > 0");
   if (s.polish_max_solves <= 0) bad("polish_max_solves", "must be > 0");
+  if (!(s.polish_slide_threshold >= 0)) bad("polish_slide_threshold", "must be >= 0");
   if (s.explore_directions <= 0) bad("explore_directions", "must be > 0");
   if (s.explore_pairs_max_contacts < 0) bad("explore_pairs_max_contacts", "must be >= 0");
   if (s.explore_max_solves < 0) bad("explore_max_solves", "must be >= 0");

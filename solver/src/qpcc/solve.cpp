@@ -210,6 +210,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
     const detail::PolishOutcome po = detail::polish(p, st, w);
     r.polish_solves += po.solves;
     if (po.success && st.polish_try_stick) detail::try_stick(p, st, w, r.polish_solves);
+    if (po.success && st.polish_try_slide) detail::try_slide(p, st, w, r.polish_solves);
     return po.success;
   };
 

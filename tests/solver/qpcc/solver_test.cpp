@@ -394,12 +394,76 @@ TEST(QpccSolve, WarmPolishStopsASlipThatShouldStop) {
   }
 }
 
+// The converse (polish_try_slide): a unit mass resting on the plane (gravity's impulse 1 along
+// −n, μ = 0.5) with two actuators pushing it tangentially; the task asks a tangential velocity
+// v_des. The actuators cost little, so once v_des is large enough sliding wins: speed
+// s = (|v| − Wa μ)/(1 + Wa) along v_des, objective ½(s − |v|)² + ½Wa((s + μ)² ) + ½Wc(μ² + 1),
+// against ½|v|² + ½Wc for sticking. A warm start from rest sticks with λ_T = 0, inside the
+// cone, and the polish's own corrections never leave that piece (nothing of it is violated):
+// with the check the pad of franka_sanding slides on the one-tick-old CAN state (docs/qpcc.md).
+TEST(QpccSolve, WarmPolishStartsASlipThatShouldStart) {
+  Problem p(Dims{2, 1, 2});
+  p.A.setIdentity();
+  p.B << 1, 0, 0, 0, 1, 0;
+  p.C << 1, 0, 0, 1, 0, 0;
+  p.D.setIdentity();
+  p.g << 0, 0, -1;
+  const double mu = 0.5, wa = 0.01, wc = 0.01;
+  p.mu << mu;
+  p.Wa.setConstant(wa);
+  p.Wc.setConstant(wc);
+  const Eigen::Vector2d v_des(0.06, 0.08);  // |v| = 0.1, along (0.6, 0.8)
+  const double v = v_des.norm();
+  const double s_opt = (v - wa * mu) / (1 + wa);
+  const double f_slide =
+      0.5 * (s_opt - v) * (s_opt - v) + 0.5 * wa * (s_opt + mu) * (s_opt + mu) + 0.5 * wc * (mu * mu + 1);
+  const double f_stick = 0.5 * v * v + 0.5 * wc;
+  ASSERT_LT(f_slide, f_stick - 1e-3) << "the case needs sliding to win clearly";
+  for (const bool check : {true, false}) {
+    SCOPED_TRACE(check);
+    Workspace w;
+    Results r;
+    init(p, w, r);
+    Settings s = tight();
+    s.polish_try_slide = check;
+    p.b.setZero();  // at rest: sticking, no tangential force
+    ASSERT_EQ(solve(p, s, w, r), Status::Solved);
+    ASSERT_EQ(r.modes[0], Mode::Stick);
+    EXPECT_LE(r.lambda_c.head<2>().norm(), 1e-9);
+    p.b = -v_des;
+    ASSERT_EQ(solve(p, s, w, r), Status::Solved);
+    EXPECT_TRUE(r.polished);
+    if (check) {
+      EXPECT_EQ(r.modes[0], Mode::Slide);
+      EXPECT_NEAR(r.objective, f_slide, 1e-10);
+      EXPECT_NEAR((r.sigma.head<2>() - s_opt * v_des / v).norm(), 0, 1e-9);
+      EXPECT_NEAR((r.lambda_c - Vector3d(-mu * 0.6, -mu * 0.8, 1)).norm(), 0, 1e-9);
+    } else {
+      EXPECT_EQ(r.modes[0], Mode::Stick);
+      EXPECT_NEAR(r.objective, f_stick, 1e-10);
+    }
+    // Slowing down below the crossover: the pull is still there but sticking is cheaper, so the
+    // check (tried) keeps stick. At |v| = 0.01: stick 0.00505, slide 0.00754.
+    p.b = -0.1 * v_des;
+    ASSERT_EQ(solve(p, s, w, r), Status::Solved);
+    if (check) {
+      p.b.setZero();
+      ASSERT_EQ(solve(p, s, w, r), Status::Solved);  // back to rest
+      p.b = -0.1 * v_des;
+      ASSERT_EQ(solve(p, s, w, r), Status::Solved);
+      EXPECT_EQ(r.modes[0], Mode::Stick);
+      EXPECT_NEAR(r.objective, 0.5 * 0.01 * 0.01 + 0.5 * wc, 1e-10);
+    }
+  }
+}
+
 void no_allocation_across_10000_solves(bool polish) {
   std::mt19937 rng(12);
   const Problem base = test::random_problem(rng, 12, 4, 18, true);
   Solver solver(base.dims());
   solver.settings.polish = polish;
   solver.settings.explore_cold = polish;
+  solver.settings.polish_try_slide = polish;
   solver.problem = base;  // same sizes: no reallocation from here on
   const VectorXd b0 = base.b, g0 = base.g;
   solver.reset_warm_start();

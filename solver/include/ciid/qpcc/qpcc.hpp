@@ -130,6 +130,15 @@ struct Settings {
   // Off by default: the extra polish costs up to its whole solve budget on ticks with sliding
   // contacts (Panda nc = 4 warm median 9 -> 72 µs), and it did not make the sanding pad stop.
   bool polish_try_stick = false;
+  // After a successful polish with sticking contacts (inside the cone or held on its boundary)
+  // whose no-slip rows' multipliers say the objective falls if they slip (|y_σ,T| above
+  // polish_slide_threshold × the gradient scale max(‖q0‖∞, mean diag Q0 · ‖x‖∞)): also polish the
+  // piece where those contacts slide along that direction, and keep the cheaper. The polish's own
+  // corrections leave a stick piece only when its force leaves the cone, and with cheap torques a
+  // stick force can stay inside the cone while the task pulls the body away: a warm start then
+  // holds a pad that should slide (franka_sanding on a one-tick-old state, docs/qpcc.md).
+  bool polish_try_slide = false;
+  double polish_slide_threshold = 1e-6;
   // The polish's Newton step on the sliding angles with the analytic Hessian of V(θ) (the piece's
   // sensitivity, back-substituted on its own factor: no re-solve per sliding contact) instead of
   // forward differences (one re-solve per sliding contact, accurate to ~1e-2). Off by default
