@@ -543,7 +543,11 @@ TEST(CanPathScenario, FrankaSandingOnTheRawReadingsLosesTheTable) {
 // never sliding). Measured cause of one: the `until: contact` touch phase never sees 2 N predicted
 // on the CAN data (the gap observer and β = 0.3 close the last 0.1 mm geometrically, the pad
 // hovers); it ends by its 2 s timeout with the height target 2 cm below the table, every run,
-// host and guest (docs/scenarios.md, "Over CAN, in process").
+// host and guest (docs/scenarios.md, "Over CAN, in process"). Sessions 9-10: with the solver's
+// polish_try_slide the pad no longer sticks (path max <= 5 mm on all 15 runs of the ensemble) and
+// the nominal run passes, but force = 30 misses (force max 24.6 N, stick at rest 0.14): the shear
+// sits on the friction cone's edge on every in-contact tick, exact data too, and the readings'
+// noise tips that stick into a slide (docs/scenarios.md, "The stuck pad").
 TEST(CanPathScenario, DISABLED_FrankaSandingWithinBoundsOnTheQuantizedOneTickOldState) {
   const Variant can{true, true, true};
   for (const std::vector<std::string>& sets :

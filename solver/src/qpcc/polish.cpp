@@ -1373,6 +1373,19 @@ int alternatives(const Problem& p, const Workspace& w, Index j, int directions, 
   return n;
 }
 
+// Polishes the guess set in w (its modes and angles) and keeps it when strictly cheaper than f0,
+// the saved best's objective; otherwise restores the saved best. Strictly: ties to stick made the
+// sanding pad stop where it should slide.
+bool polish_if_cheaper(const Problem& p, const Settings& st, Workspace& w, double f0, int& solves) noexcept {
+  w.polish_valid = true;
+  const PolishOutcome po = polish(p, st, w);
+  solves += po.solves;
+  if (po.success && objective_at_copies(w) < f0 - 1e-12 * (1 + std::abs(f0))) return true;
+  restore_best(w);
+  w.polish_valid = true;
+  return false;
+}
+
 }  // namespace
 
 bool try_stick(const Problem& p, const Settings& st, Workspace& w, int& solves) noexcept {
@@ -1384,14 +1397,7 @@ bool try_stick(const Problem& p, const Settings& st, Workspace& w, int& solves) 
   for (std::size_t j = 0; j < w.pmodes.size(); ++j) {
     if (w.pmodes[j] == Mode::Slide && w.pcorner[j] == 0) w.pmodes[j] = Mode::Stick;
   }
-  w.polish_valid = true;
-  const PolishOutcome po = polish(p, st, w);
-  solves += po.solves;
-  // Strictly cheaper only: ties to stick made the sanding pad stop where it should slide.
-  if (po.success && objective_at_copies(w) < f0 - 1e-12 * (1 + std::abs(f0))) return true;
-  restore_best(w);
-  w.polish_valid = true;
-  return false;
+  return polish_if_cheaper(p, st, w, f0, solves);
 }
 
 bool try_slide(const Problem& p, const Settings& st, Workspace& w, int& solves) noexcept {
@@ -1422,13 +1428,7 @@ bool try_slide(const Problem& p, const Settings& st, Workspace& w, int& solves) 
     w.pmodes[uz(j)] = Mode::Slide;
     w.pcorner[uz(j)] = 0;
   }
-  w.polish_valid = true;
-  const PolishOutcome po = polish(p, st, w);
-  solves += po.solves;
-  if (po.success && objective_at_copies(w) < f0 - 1e-12 * (1 + std::abs(f0))) return true;
-  restore_best(w);
-  w.polish_valid = true;
-  return false;
+  return polish_if_cheaper(p, st, w, f0, solves);
 }
 
 bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best, int& solves,
