@@ -140,3 +140,7 @@ metrics:
   # takes over (rigid contact: the touch-down at 1 cm/s is one impulsive step, 34 N measured; at
   # 4 cm/s it was 117 N, and 230 N on the engage tick where the QPCC stopped at max_iter).
   touchdown_force_peak: {kind: max_of, column: sim_fn, phases: [approach, touch, engage, press], unit: N}
+  # Reported, not bounded: the shear the pad holds at rest (simulator). Today μ × the force (8 N at
+  # 20 N, exact data too): the polish keeps the contact on the friction cone's edge, where the
+  # CAN readings' noise tips the stick into a slide (docs/scenarios.md, "The stuck pad").
+  rest_shear_max:       {kind: max_of, column: sim_ft, phases: [rest], unit: N}
