@@ -108,6 +108,10 @@ TEST(ScenarioCan, Go2PushOverVcanWithinBounds) {
 // Session 8: the same run (daemon_trace.csv) against the in-process CAN link, tick by tick: the
 // same torques to 5e-9 N·m until tick 978, then apart (floating-point last bits, amplified); the
 // link's 7.5 s run misses too (can_path_test, CanPathScenario.DISABLED_FrankaSanding...).
+// Session 10, with the solver's polish_try_slide (70 s in the guest, host idle): the same figures
+// to the digit (force max 15.2 N, in contact 0.894, tilt 0.080 rad, stick 0.0), so on the guest's
+// path the check changed nothing; on the in-process link (apart from tick 978) it first acts at
+// 2.211 s and that 7.5 s run then meets every bound (without it: path max 56 mm, in contact 0.83).
 TEST(ScenarioCan, DISABLED_FrankaSandingOverVcanWithinBounds) {
   const nlohmann::json s = run_checked("franka_sanding", " --set duration=7.5");
   ASSERT_FALSE(s.is_null());
