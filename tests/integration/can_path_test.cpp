@@ -455,6 +455,16 @@ void report_scenario(const std::string& name, const Variant& v, const nlohmann::
                 m["ok"].is_boolean() ? (m["ok"].get<bool>() ? "ok" : "MISSED") : "");
 }
 
+// The scenario on the full CAN path (quantized, one tick old) with its controller.can_set, with one
+// --set or none: reported, and every bound met.
+ScenarioRun expect_within_bounds_with_can_set(const std::string& name, const std::vector<std::string>& sets) {
+  const Variant can{true, true, true};
+  ScenarioRun run = run_scenario(name, sets, can, true);
+  report_scenario(name + (sets.empty() ? " (can_set)" : " (can_set, " + sets[0] + ")"), can, run.summary);
+  expect_every_bound_met(run.summary);
+  return run;
+}
+
 std::vector<Variant> variants_from_env() {
   std::vector<Variant> all = {
       {false, false, true}, {true, false, true}, {false, true, true}, {true, true, true}};
@@ -502,17 +512,14 @@ double final_base_height(const scenario::Trace& tr, double window) {
 // jump_height 0.13 everywhere (landing orientation), and a normal weight of 10 instead of 3
 // re-makes 2 on the quantized data.
 TEST(CanPathScenario, Go2JumpWithinBoundsOnTheQuantizedOneTickOldState) {
-  const Variant can{true, true, true};
   for (const std::vector<std::string>& sets :
        {std::vector<std::string>{}, std::vector<std::string>{"jump_height=0.07"}}) {
-    const ScenarioRun fixed = run_scenario("go2_jumping", sets, can, true);
-    report_scenario(sets.empty() ? "go2_jumping (can_set)" : "go2_jumping (can_set, jump_height=0.07)", can,
-                    fixed.summary);
-    expect_every_bound_met(fixed.summary);
+    const ScenarioRun fixed = expect_within_bounds_with_can_set("go2_jumping", sets);
     EXPECT_GE(fixed.summary["metrics"]["contacts_broken_by_controller"]["value"].get<double>(), 4);
     EXPECT_EQ(fixed.summary["metrics"]["contacts_remade"]["value"].get<double>(), 4) << "the four feet";
     EXPECT_GT(final_base_height(fixed.trace, 0.2), 0.28) << "standing";
   }
+  const Variant can{true, true, true};
   const ScenarioRun raw = run_scenario("go2_jumping", {}, can, false);
   report_scenario("go2_jumping (readings as they are)", can, raw.summary);
   EXPECT_FALSE(raw.summary["passed"].get<bool>()) << "the case the estimate fixes";
@@ -549,13 +556,9 @@ TEST(CanPathScenario, FrankaSandingOnTheRawReadingsLosesTheTable) {
 // sits on the friction cone's edge on every in-contact tick, exact data too, and the readings'
 // noise tips that stick into a slide (docs/scenarios.md, "The stuck pad").
 TEST(CanPathScenario, DISABLED_FrankaSandingWithinBoundsOnTheQuantizedOneTickOldState) {
-  const Variant can{true, true, true};
   for (const std::vector<std::string>& sets :
        {std::vector<std::string>{}, std::vector<std::string>{"force=30"}}) {
-    const ScenarioRun fixed = run_scenario("franka_sanding", sets, can, true);
-    report_scenario(sets.empty() ? "franka_sanding (can_set)" : "franka_sanding (can_set, force=30)", can,
-                    fixed.summary);
-    expect_every_bound_met(fixed.summary);
+    const ScenarioRun fixed = expect_within_bounds_with_can_set("franka_sanding", sets);
     EXPECT_GE(fixed.summary["metrics"]["in_contact_fraction"]["value"].get<double>(), 0.99);
   }
 }

@@ -1059,11 +1059,19 @@ TieStep tied_newton_step(const Problem& p, const Settings& st, Workspace& w, con
   return TieStep::Failed;
 }
 
+// The scale of Q0's diagonal (Tolerances::base).
+double hessian_scale(const Workspace& w) { return std::max(w.Q0.diagonal().mean(), 1e-300); }
+
+// The objective's gradient scale at an iterate of size x_size (‖x‖∞): max(‖q0‖∞, base · x_size).
+double gradient_scale(const Workspace& w, double base, double x_size) {
+  return std::max(inf_norm(w.q0), base * x_size);
+}
+
 // The solve's tolerances at the scale of the current start (w.px_prev) and velocities (w.ps).
 void update_tolerances(const Problem& p, const Settings& st, const Workspace& w, Tolerances& tol) {
   const double xs = std::max(inf_norm(w.px_prev), 1e-300);
   const double ss = std::max(inf_norm(p.g), inf_norm(w.ps));
-  const double gs = std::max(inf_norm(w.q0), tol.base * xs);
+  const double gs = gradient_scale(w, tol.base, xs);
   tol.lambda = st.eps_abs + st.eps_rel * xs;
   tol.sigma = st.eps_abs + st.eps_rel * ss;
   tol.rows = 0.1 * std::min(tol.lambda, tol.sigma);
@@ -1178,9 +1186,8 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
   PolishOutcome out;
   const Index n = w.dims.na + 3 * w.dims.nc;
   if (n == 0 || !w.polish_valid) return out;
-  const double base = n > 0 ? std::max(w.Q0.diagonal().mean(), 1e-300) : 1.0;
   w.px_prev = w.xhat;
-  Tolerances tol{base, 0, 0, 0, 0};
+  Tolerances tol{hessian_scale(w), 0, 0, 0, 0};
   const auto set_tolerances = [&] { update_tolerances(p, st, w, tol); };
   w.ps.setZero();
   set_tolerances();
@@ -1251,7 +1258,7 @@ bool angle_hessians_for_test(const Problem& p, const Settings& st, Workspace& w,
                              AngleHessians& out) noexcept {
   const Index n = w.dims.na + 3 * w.dims.nc, nc = w.dims.nc;
   if (n == 0 || nc == 0) return false;
-  Tolerances tol{std::max(w.Q0.diagonal().mean(), 1e-300), 0, 0, 0, 0};
+  Tolerances tol{hessian_scale(w), 0, 0, 0, 0};
   w.px_prev = w.xhat;
   w.ps.setZero();
   update_tolerances(p, st, w, tol);
@@ -1403,9 +1410,8 @@ bool try_stick(const Problem& p, const Settings& st, Workspace& w, int& solves) 
 bool try_slide(const Problem& p, const Settings& st, Workspace& w, int& solves) noexcept {
   const Index na = w.dims.na, nc = w.dims.nc;
   if (nc == 0) return false;
-  // The scale of the polish's stationarity tolerance (update_tolerances).
-  const double base = std::max(w.Q0.diagonal().mean(), 1e-300);
-  const double threshold = st.polish_slide_threshold * std::max(inf_norm(w.q0), base * inf_norm(w.xhat));
+  // Relative to the scale of the polish's stationarity tolerance (update_tolerances).
+  const double threshold = st.polish_slide_threshold * gradient_scale(w, hessian_scale(w), inf_norm(w.xhat));
   // A loaded sticking contact's pull to slip, |y_σ,T| (0 for the others).
   const auto pull = [&](Index j) {
     const Mode m = w.pmodes[uz(j)];

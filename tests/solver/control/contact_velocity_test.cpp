@@ -16,6 +16,7 @@
 #include "ciid/dynamics/algorithms.hpp"
 #include "controller_yaml.hpp"
 #include "go2_standing.hpp"
+#include "own_plant.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -154,23 +155,10 @@ TEST(ContactVelocityTask, StepNeverAllocates) {
   Controller::Targets t = c.make_targets();
   State x = go2_hovering(c, t, 1e-3, 0.0);
   c.hold(x, t);
-  qpcc::Settings qs = c.settings().solver;
-  qs.max_iter = 100;
-  c.set_solver_settings(qs);
-  Command cmd = c.make_command();
-  Eigen::VectorXd qn = x.q;
   int finite = 0;
-  test::AllocationScope scope;
-  Eigen::internal::set_is_malloc_allowed(false);
-  for (int tick = 0; tick < 500; ++tick) {
-    c.step(x, t, cmd);
-    finite += cmd.tau.allFinite() ? 1 : 0;
-    x.v = cmd.v_next;
-    dynamics::integrate(c.model(), x.q, x.v, c.settings().dt, qn);
-    x.q = qn;
-  }
-  Eigen::internal::set_is_malloc_allowed(true);
-  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_EQ(test::run_as_own_plant(c, t, x, 500,
+                                   [&](const Command& cmd) { finite += cmd.tau.allFinite() ? 1 : 0; }),
+            0u);
   EXPECT_EQ(finite, 500);
   double g = 0.0;
   for (int i = 0; i < c.contacts().size(); ++i) g = std::max(g, std::abs(c.contacts()[i].gap));

@@ -13,6 +13,7 @@
 #include "ciid/control/controller.hpp"
 #include "controller_yaml.hpp"
 #include "go2_standing.hpp"
+#include "own_plant.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -151,24 +152,13 @@ TEST(GapStabilization, StepNeverAllocates) {
   Controller::Targets t = c.make_targets();
   State x = go2_at_gap(c, t, 1e-3);
   c.hold(x, t);
-  qpcc::Settings qs = c.settings().solver;
-  qs.max_iter = 100;
-  c.set_solver_settings(qs);
-  Command cmd = c.make_command();
-  Eigen::VectorXd qn = x.q;
   int ok = 0, in_contact = 0;
-  test::AllocationScope scope;
-  Eigen::internal::set_is_malloc_allowed(false);
-  for (int tick = 0; tick < 500; ++tick) {
-    c.step(x, t, cmd);
-    ok += cmd.ok();
-    in_contact += cmd.num_contacts == 4;
-    x.v = cmd.v_next;
-    dynamics::integrate(c.model(), x.q, x.v, c.settings().dt, qn);
-    x.q = qn;
-  }
-  Eigen::internal::set_is_malloc_allowed(true);
-  EXPECT_EQ(scope.count(), 0u);
+  EXPECT_EQ(test::run_as_own_plant(c, t, x, 500,
+                                   [&](const Command& cmd) {
+                                     ok += cmd.ok();
+                                     in_contact += cmd.num_contacts == 4;
+                                   }),
+            0u);
   EXPECT_GT(ok, 490);
   EXPECT_GT(in_contact, 490);
   // The closed loop closed the 1 mm: each tick takes β of what is left (0.9^500 ≈ 1e-23).

@@ -10,6 +10,7 @@
 #include "ciid/dynamics/algorithms.hpp"
 #include "controller_yaml.hpp"
 #include "go2_standing.hpp"
+#include "own_plant.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -166,27 +167,20 @@ TEST(MeasuredState, StepWithEstimationNeverAllocates) {
     State s = go2_on_ground(c, t);
     c.hold(s, t);
     t[0].position.z() += 0.01;
-    qpcc::Settings qs = c.settings().solver;
-    qs.max_iter = 100;
-    c.set_solver_settings(qs);
-    Command cmd = c.make_command();
     State x = s, measured = s;
-    Eigen::VectorXd qn = s.q;
     int ok = 0, in_contact = 0;
-    test::AllocationScope scope;
-    Eigen::internal::set_is_malloc_allowed(false);
-    for (int tick = 0; tick < 1000; ++tick) {
-      if (delay == 0) measured = x;
-      c.step(measured, t, cmd);
-      ok += cmd.ok();
-      in_contact += cmd.num_contacts == 4;
-      if (delay == 1) measured = x;
-      x.v = cmd.v_next;
-      dynamics::integrate(c.model(), x.q, x.v, c.settings().dt, qn);
-      x.q = qn;
-    }
-    Eigen::internal::set_is_malloc_allowed(true);
-    EXPECT_EQ(scope.count(), 0u) << "delay " << delay;
+    const std::size_t allocations = test::run_as_own_plant(
+        c, t, x, 1000,
+        [&](const State& now) -> const State& {
+          if (delay == 0) measured = now;
+          return measured;
+        },
+        [&](const Command& cmd) {
+          ok += cmd.ok();
+          in_contact += cmd.num_contacts == 4;
+          if (delay == 1) measured = x;  // read by the next tick: one tick old
+        });
+    EXPECT_EQ(allocations, 0u) << "delay " << delay;
     EXPECT_GT(ok, 990) << "delay " << delay;
     EXPECT_GT(in_contact, 990) << "delay " << delay;
   }
