@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "ciid/qpcc/qpcc.hpp"
+#include "dense.hpp"
 
 namespace ciid::qpcc {
 
@@ -162,10 +163,11 @@ bool check(const Problem& p, const Workspace& w) noexcept {
       !sized(p.lambda_a_max, d.na) || !sized(p.Wa, d.na) || !sized(p.lambda_a_ref, d.na) ||
       !sized(p.Wc, n3) || !sized(p.lambda_c_ref, n3))
     return false;
-  // allFinite() is false for NaN and Inf alike.
-  if (!p.A.allFinite() || !p.B.allFinite() || !p.b.allFinite() || !p.C.allFinite() || !p.D.allFinite() ||
-      !p.g.allFinite() || !p.mu.allFinite() || !p.Wa.allFinite() || !p.lambda_a_ref.allFinite() ||
-      !p.Wc.allFinite() || !p.lambda_c_ref.allFinite())
+  // all_finite is false for NaN and Inf alike.
+  using detail::all_finite;
+  if (!all_finite(p.A) || !all_finite(p.B) || !all_finite(p.b) || !all_finite(p.C) || !all_finite(p.D) ||
+      !all_finite(p.g) || !all_finite(p.mu) || !all_finite(p.Wa) || !all_finite(p.lambda_a_ref) ||
+      !all_finite(p.Wc) || !all_finite(p.lambda_c_ref))
     return false;
   if ((p.mu.array() < 0).any() || (p.Wa.array() < 0).any() || (p.Wc.array() < 0).any()) return false;
   for (Eigen::Index i = 0; i < d.na; ++i) {

@@ -15,6 +15,7 @@
 
 #include "ciid/qpcc/projection.hpp"
 #include "ciid/qpcc/qpcc.hpp"
+#include "dense.hpp"
 #include "polish.hpp"
 
 namespace ciid::qpcc {
@@ -123,7 +124,8 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   w.q0 = -w.q0;
   w.q0.head(na).array() += p.Wa.array() * p.lambda_a_ref.array();
   w.q0.tail(ns).array() += p.Wc.array() * p.lambda_c_ref.array();
-  if (!w.Q0.allFinite() || !w.q0.allFinite() || !w.G.allFinite()) return fail(Status::NumericalFailure);
+  // (G is a copy of C and D, which check() found finite.)
+  if (!detail::all_finite(w.Q0) || !detail::all_finite(w.q0)) return fail(Status::NumericalFailure);
 
   Eigen::VectorXd& x = w.x;
   Eigen::VectorXd& s = w.s;
@@ -221,7 +223,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   if (st.polish && warm_entry && w.polish_valid && try_polish()) return finish(Status::Solved, true);
 
   w.GtG.noalias() = w.G.transpose() * w.G;
-  if (!w.GtG.allFinite()) return fail(Status::NumericalFailure);
+  if (!detail::all_finite(w.GtG)) return fail(Status::NumericalFailure);
 
   // Penalty scales: ρ so that ρ GᵀG weighs like EᵀE + W, then ξ and η like the diagonal of the
   // resulting blocks (their means), so the defaults do not depend on the problem's units.
