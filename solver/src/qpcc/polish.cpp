@@ -173,21 +173,34 @@ bool solve_rows(Workspace& w, Index ne, Index nz, Index ng, const Tolerances& to
   if (ng > nz) return false;
   const Index n = w.px.size();
   const double eps = kProx * tol.base;
+  // The loops below run over the free entries of x (and the fixed ones) from a list, through raw
+  // pointers, in the same order as over all of x: the same sums, without the per-entry branch and
+  // the reloads through w (perf, bench "random nc = 8": these two loops were about half of this
+  // function's time).
+  const Index* zi_of = w.pzi.data();
+  const double* zs = w.pzs.data();
+  Index* fr = w.pfree.data();
+  Index nf = 0;
+  for (Index i = 0; i < n; ++i)
+    if (zi_of[i] >= 0) fr[nf++] = i;
+  for (Index i = 0, f = nf; i < n; ++i)
+    if (zi_of[i] < 0) fr[f++] = i;
   // Velocity rows in z: a_r = R_r Z, c_r = rr_r − R_r px0.
   for (Index g = 0; g < ng; ++g) {
     const Index r = w.pgrow[uz(g)];
     auto a = w.pA.row(g).head(nz);
     a.setZero();
     double c = w.rr[r];
-    for (Index i = 0; i < n; ++i) {
-      const double v = w.R(r, i);
-      if (v == 0) continue;
-      const Index z = w.pzi[uz(i)];
-      if (z >= 0) {
-        a[z] += w.pzs[i] * v;
-      } else {
-        c -= v * w.px0[i];
-      }
+    const double* row = w.R.row(r).data();
+    for (Index f = 0; f < nf; ++f) {
+      const Index i = fr[f];
+      const double v = row[i];
+      if (v != 0) a[zi_of[i]] += zs[i] * v;
+    }
+    for (Index f = nf; f < n; ++f) {
+      const Index i = fr[f];
+      const double v = row[i];
+      if (v != 0) c -= v * w.px0[i];
     }
     w.pc[g] = c;
     const double nrm = a.squaredNorm();
@@ -207,13 +220,15 @@ bool solve_rows(Workspace& w, Index ne, Index nz, Index ng, const Tolerances& to
     if (w.pzi[uz(j)] < 0 && w.px0[j] != 0) w.pgf.noalias() -= w.Q0.col(j) * w.px0[j];
   w.pzh.head(nz).setZero();
   for (Index j = 0; j < n; ++j) {
-    const Index zj = w.pzi[uz(j)];
+    const Index zj = zi_of[j];
     if (zj < 0) continue;
-    const double sj = w.pzs[j];
+    const double sj = zs[j];
     w.pzh[zj] += sj * w.pgf[j];
-    for (Index i = 0; i < n; ++i) {
-      const Index zi = w.pzi[uz(i)];
-      if (zi >= 0) K(zi, zj) += w.pzs[i] * sj * w.Q0(i, j);
+    const double* q = w.Q0.col(j).data();
+    double* k = &K(0, zj);
+    for (Index f = 0; f < nf; ++f) {
+      const Index i = fr[f];
+      k[zi_of[i]] += zs[i] * sj * q[i];
     }
   }
   K.diagonal().array() += eps;

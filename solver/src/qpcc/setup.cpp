@@ -105,6 +105,7 @@ void init(const Problem& problem, Workspace& w, Results& r) {
   w.Kp.setZero(n, n);
   w.pzi.assign(static_cast<std::size_t>(n), -1);
   w.pzprim.assign(static_cast<std::size_t>(n), 0);
+  w.pfree.assign(static_cast<std::size_t>(n), 0);
   w.ppivot.assign(static_cast<std::size_t>(nrow), -1);
   w.pgrow.assign(static_cast<std::size_t>(nrow), 0);
   for (Eigen::VectorXd* v : {&w.pzs, &w.px0, &w.pz, &w.pzp, &w.pzh, &w.pzr, &w.pgf}) v->setZero(n);

@@ -208,6 +208,7 @@ struct Workspace {
   // so a piece is solved in the nz free variables against its velocity rows only.
   std::vector<Eigen::Index> pzi;           // n: z index of each entry of x (−1 fixed)
   std::vector<Eigen::Index> pzprim;        // n: for each z, the entry of x equal to it (scale 1)
+  std::vector<Eigen::Index> pfree;         // n: the entries of x a z moves, then the fixed ones (ascending)
   std::vector<Eigen::Index> ppivot;        // na + 5nc: a row's eliminated column (−1 for velocity rows)
   std::vector<Eigen::Index> pgrow;         // na + 5nc: the velocity rows of the piece (rows of R)
   Eigen::VectorXd pzs, px0;                // n: scale of x_i in z, fixed values
