@@ -31,15 +31,20 @@ controller:
   # Cheetah, 3.175e-2 rad/s; at rest the wrist reads -0.0159, half a step). Taken as is, the
   # one-tick contact row turns the position step into hundreds of newtons (in contact 0.4% of the
   # ticks). Here: the pad's gaps estimated within the readings' quantization band
-  # (gap_observer), closed at 0.3 a tick (gap_stabilization), the joint velocities held within
-  # one step of each reading around the controller's prediction, loaded spheres without normal
-  # velocity (docs/controller.md, "Contact gaps", with the figures measured).
+  # (gap_observer), closed at 0.3 a tick (gap_stabilization), loaded spheres without normal
+  # velocity, and the joint velocities estimated from the controller's own prediction: the
+  # reading is one tick old (delay_ticks 1), the estimate moves 0.3 of the way to it each tick
+  # and stays within one step of it. With gain 0 (the prediction alone, held in the cell) the
+  # estimate drifted to the cell's edge and stayed there: a phantom 3 mm/s at the pad, which
+  # hovered 0.5 mm above the table through the touch phase (docs/controller.md, "Measured state"
+  # and "Contact gaps", with the figures measured).
   can_set:
     contact.gap_stabilization: 0.3
     contact.gap_observer: true
     measured_state:
+      delay_ticks: 1
       joint_position_step: [3.815e-4, 3.815e-4, 3.815e-4, 3.815e-4, 3.815e-4, 3.815e-4, 3.815e-4]
-      joint_velocity_gain: 0.0
+      joint_velocity_gain: 0.3
       joint_velocity_step: [3.907e-3, 3.907e-3, 3.907e-3, 3.907e-3, 3.175e-2, 3.175e-2, 3.175e-2]
       project_contacts: true
 
@@ -83,14 +88,20 @@ script:
     timeout: 2.0
     tasks:
       pad_z: {velocity: [0.0, 0.0, -0.01], ramp: 0.05}
-  - name: engage       # one tick: height task off, force task on (at the touch force)
+  # One tick: the force task takes over; the height task stays on at a tenth of its weight, its
+  # target on the table top. While the pad is loaded it costs nothing measurable (force and
+  # height agree); when the controller breaks the contact it holds the pad at the table. Without
+  # it nothing but the posture task acted on the height, and a broken contact let the pad rise
+  # 13 cm (CAN link, quantized and one tick old: force max up to 0.8 kN, in contact 0.61).
+  - name: engage
     duration: 0.001
     tasks:
-      pad_z: {weight: 0.0, velocity: [0.0, 0.0, 0.0], ramp: 0.0}
+      pad_z: {weight: 0.1, velocity: [0.0, 0.0, 0.0], ramp: 0.0}
       pad_force: {weight: 1.0, ramp: 0.0}
   - name: press        # the force target ramps up
     duration: 0.5
     tasks:
+      pad_z: {position: [0.0, 0.0, $table_height], ramp: 0.0}
       pad_force: {force: $force, ramp: 0.4}
   - name: accelerate
     duration: 0.3

@@ -48,5 +48,5 @@ ciid_add_can_scenario(go2_push ScenarioCan.Go2PushOverVcanWithinBounds 600)
 ciid_add_can_scenario(go2_jump ScenarioCan.Go2JumpOverVcanWithinBounds 600)
 # The --set variation over CAN too: jump_height=0.07, 38 s with the boot here.
 ciid_add_can_scenario(go2_jump_7cm ScenarioCan.Go2JumpOverVcanWithinBoundsAt7cm 600)
-# Not yet (DISABLED_ in scenario_can_test.cpp, reasons there): the sanding. When it passes:
-# ciid_add_can_scenario(franka_sanding ScenarioCan.FrankaSandingOverVcanWithinBounds 900).
+# The sanding, 7.5 s: 67 s in the guest here (session 11, host idle).
+ciid_add_can_scenario(franka_sanding ScenarioCan.FrankaSandingOverVcanWithinBounds 900)

@@ -94,25 +94,19 @@ TEST(ScenarioCan, Go2PushOverVcanWithinBounds) {
   EXPECT_TRUE(m["feet_on_ground"]["ok"].get<bool>()) << m["feet_on_ground"].dump();
 }
 
-// Not run (DISABLED_): it still misses bounds in the guest, needs a guest boot of its own (a second
-// set of DDS processes in one boot once aborted on a Fast DDS SHM mutex timeout,
-// docs/scenarios.md) and 6-9 min there; run it by hand with --gtest_also_run_disabled_tests in a
-// guest of its own. With franka_sanding's controller.can_set (the contact-gap settings,
-// docs/controller.md "Contact gaps"; every bound in process, can_path_test), two guest runs:
-// 6.5 s (509 s of wall time): force RMS 0.074 N (readings as they are: 145 N), max 1.6 N, in
-// contact 1.0 (was 0.004), slide 1.0, path RMS 0.16 mm, tilt 0.008 rad, every bound but the stick
-// fraction (0.0: 6.5 s ends before the rest phase's counted ticks, as in process). 7.5 s (374 s):
-// force RMS 0.25 N but max 15 N, in contact 0.89, tilt 0.080 rad, stick 0.0: the pad lost the
-// table at t = 6.95 s (stop phase): the QPCC at max_iter predicts all spheres to break, the pad
-// rises beyond the contact margin and nothing brings it back (docs/controller.md, "Contact gaps").
-// Session 8: the same run (daemon_trace.csv) against the in-process CAN link, tick by tick: the
-// same torques to 5e-9 N·m until tick 978, then apart (floating-point last bits, amplified); the
-// link's 7.5 s run misses too (can_path_test, CanPathScenario.DISABLED_FrankaSanding...).
-// Session 10, with the solver's polish_try_slide (70 s in the guest, host idle): the same figures
-// to the digit (force max 15.2 N, in contact 0.894, tilt 0.080 rad, stick 0.0), so on the guest's
-// path the check changed nothing; on the in-process link (apart from tick 978) it first acts at
-// 2.211 s and that 7.5 s run then meets every bound (without it: path max 56 mm, in contact 0.83).
-TEST(ScenarioCan, DISABLED_FrankaSandingOverVcanWithinBounds) {
+// The sanding over CAN (CTest scenario_can_vm_franka_sanding; a guest boot of its own: a second set
+// of DDS processes in one boot once aborted on a Fast DDS SHM mutex timeout, docs/scenarios.md).
+// 7.5 s: the rest phase's counted ticks are in. Session 11, with franka_sanding's controller.can_set
+// (velocity estimate gain 0.3 on the one-tick-old reading) and the height hold at the table: every
+// bound, 67 s in the guest with the host idle (force max 2.87 N, force RMS 0.12 N, prediction RMS
+// 0.68 N, in contact 1.0, slide 1.0, stick 1.0, path max 3.2 mm, tilt 0.007 rad), the same figures
+// to the digit in two runs. Sessions 8-10 missed here (force max 15 N, in contact 0.89, tilt 0.080
+// rad, stick 0.0: the pad lost the table in the stop phase and rose). The guest's path is not the
+// in-process link's (they part at tick 978 in the last bits; can_path_test), and on the link the
+// quantized one-tick-old runs still miss in about half the --set variations (docs/scenarios.md):
+// this run is one path, not a margin. One guest run with the host loaded (a build and other runs
+// beside it; before the height hold) did not finish in 900 s; CTest runs this test RUN_SERIAL.
+TEST(ScenarioCan, FrankaSandingOverVcanWithinBounds) {
   const nlohmann::json s = run_checked("franka_sanding", " --set duration=7.5");
   ASSERT_FALSE(s.is_null());
   // Over CAN the daemon runs the controller from tick 1 and the last two ticks have no simulator
