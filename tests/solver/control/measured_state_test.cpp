@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
+#include <string>
+
 #include "alloc_counter.hpp"
 #include "ciid/common/config_error.hpp"
 #include "ciid/control/controller.hpp"
@@ -95,6 +98,48 @@ TEST(MeasuredState, EstimateStaysInTheQuantizationCell) {
     EXPECT_NEAR(dq[j], -1e-3, 1e-12) << j;
     EXPECT_NEAR(dv[j], 0.01, 1e-12) << j;
   }
+}
+
+// A steady model error: the readings stay at rest while every step predicts motion (a target
+// 2 cm away). With gain 0 the estimate is the prediction held in the cell, so the error walks to
+// the cell's edge and stays there (what made the sanding's pad hover over CAN, docs/controller.md).
+// With gain k it is v_next + k (reading - v_next) each tick (inside the cell), so it settles at
+// (1 - k)/k times the per-tick prediction, inside the cell.
+TEST(MeasuredState, AGainBoundsTheDriftThatGainZeroLeavesAtTheCellsEdge) {
+  constexpr double kStep = 0.05;
+  double settled_error[2] = {0.0, 0.0};
+  int i = 0;
+  for (const double gain : {0.0, 0.3}) {
+    YAML::Node ms;
+    ms["joint_velocity_gain"] = gain;
+    ms["joint_velocity_step"] = kStep;
+    Controller c = with_measured_state("panda_free_space.yaml", ms, "drift" + std::to_string(i));
+    Controller::Targets t = c.make_targets();
+    State s = c.make_state();
+    s.q.tail(c.na()) << 0.1, -0.4, 0.05, -2.1, 0.02, 1.9, 0.7;
+    c.hold(s, t);
+    t[0].position.x() += 0.02;
+    Command cmd = c.make_command();
+    double largest_prediction = 0.0;
+    for (int k = 0; k < 300; ++k) {
+      const Eigen::VectorXd v_next = cmd.v_next;
+      ASSERT_TRUE(c.step(s, t, cmd) == StepStatus::kOk) << k;
+      const Eigen::VectorXd e = c.estimated().v.tail(c.na()) - s.v.tail(c.na());
+      if (k > 0 && gain > 0.0 && e.cwiseAbs().maxCoeff() < kStep) {
+        // The update itself: v_next + k (0 - v_next), the reading being 0.
+        const Eigen::VectorXd want = (1.0 - gain) * v_next.tail(c.na());
+        EXPECT_LT((c.estimated().v.tail(c.na()) - want).cwiseAbs().maxCoeff(), 1e-12) << k;
+      }
+      largest_prediction = std::max(largest_prediction, (cmd.v_next - c.estimated().v).cwiseAbs().maxCoeff());
+    }
+    settled_error[i] = (c.estimated().v - s.v).tail(c.na()).cwiseAbs().maxCoeff();
+    if (gain > 0.0) {
+      EXPECT_LE(settled_error[i], (1.0 - gain) / gain * largest_prediction + 1e-12);
+    }
+    ++i;
+  }
+  EXPECT_NEAR(settled_error[0], kStep, 1e-12) << "gain 0: the error sits on the cell's edge";
+  EXPECT_LT(settled_error[1], 0.5 * kStep) << "gain 0.3: well inside the cell";
 }
 
 // The Go2 on four loaded feet, measured with a 1 cm/s downward base velocity: the projection takes
