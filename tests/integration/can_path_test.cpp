@@ -455,10 +455,10 @@ void report_scenario(const std::string& name, const Variant& v, const nlohmann::
                 m["ok"].is_boolean() ? (m["ok"].get<bool>() ? "ok" : "MISSED") : "");
 }
 
-// The scenario on the full CAN path (quantized, one tick old) with its controller.can_set, with one
-// --set or none: reported, and every bound met.
-ScenarioRun expect_within_bounds_with_can_set(const std::string& name, const std::vector<std::string>& sets) {
-  const Variant can{true, true, true};
+// The scenario on the CAN path (by default the full one: quantized, one tick old) with its
+// controller.can_set, with one --set or none: reported, and every bound met.
+ScenarioRun expect_within_bounds_with_can_set(const std::string& name, const std::vector<std::string>& sets,
+                                              const Variant& can = {true, true, true}) {
   ScenarioRun run = run_scenario(name, sets, can, true);
   report_scenario(name + (sets.empty() ? " (can_set)" : " (can_set, " + sets[0] + ")"), can, run.summary);
   expect_every_bound_met(run.summary);
@@ -536,6 +536,23 @@ TEST(CanPathScenario, FrankaSandingOnTheRawReadingsLosesTheTable) {
   EXPECT_GT(raw.summary["metrics"]["force_rms"]["value"].get<double>(), 50.0);
 }
 
+// The sanding on the one-tick-old, unquantized readings with the scenario's controller.can_set:
+// every bound, nominal and at mu 0.3 / 0.6 and table height 0.25. Before session 11 (velocity gain 0:
+// the estimate the prediction alone, held in its cell) 1 of 30 variations passed: the estimate
+// drifted to the cell's edge, the pad hovered 0.5 mm above the table through the touch phase while
+// the controller saw it resting there, and the real touch was a 92 N impulse (force prediction RMS
+// 1.23 N, bound 1; touchdown_force_peak 92 N). Measured with gain 0.3 and delay_ticks 1: 28 of 30
+// (force 28 and 30 miss the path bound by 0.04 and 0.7 mm), touchdown peak 20.0 N (the target).
+TEST(CanPathScenario, FrankaSandingWithinBoundsOnTheOneTickOldState) {
+  const Variant lag{false, true, true};
+  for (const std::vector<std::string>& sets :
+       {std::vector<std::string>{}, std::vector<std::string>{"mu=0.3"}, std::vector<std::string>{"mu=0.6"},
+        std::vector<std::string>{"table_height=0.25"}}) {
+    const ScenarioRun run = expect_within_bounds_with_can_set("franka_sanding", sets, lag);
+    EXPECT_LT(run.summary["metrics"]["touchdown_force_peak"]["value"].get<double>(), 25.0) << "no hover";
+  }
+}
+
 // Not run (DISABLED_): with the scenario's controller.can_set (the pad's gaps estimated within the
 // readings' quantization band, gap_stabilization 0.3, joint velocities held in their cells, loaded
 // spheres without normal velocity) it met every bound, nominal and at 30 N, until session 8 made
@@ -554,7 +571,11 @@ TEST(CanPathScenario, FrankaSandingOnTheRawReadingsLosesTheTable) {
 // polish_try_slide the pad no longer sticks (path max <= 5 mm on all 15 runs of the ensemble) and
 // the nominal run passes, but force = 30 misses (force max 24.6 N, stick at rest 0.14): the shear
 // sits on the friction cone's edge on every in-contact tick, exact data too, and the readings'
-// noise tips that stick into a slide (docs/scenarios.md, "The stuck pad").
+// noise tips that stick into a slide (docs/scenarios.md, "The stuck pad"). Session 11 (velocity
+// gain 0.3 with delay_ticks 1, the height held at the table): 14 of 30 variations meet every bound
+// here (4 before), the worst force max 29 N (was 1.1 kN); the nominal misses (force max 6.05 N,
+// stick at rest 0.88), force = 30 too (force max 29 N, path max 5.8 mm), while the guest's 7.5 s run
+// over vcan meets every bound (scenario_can_vm_franka_sanding).
 TEST(CanPathScenario, DISABLED_FrankaSandingWithinBoundsOnTheQuantizedOneTickOldState) {
   for (const std::vector<std::string>& sets :
        {std::vector<std::string>{}, std::vector<std::string>{"force=30"}}) {
