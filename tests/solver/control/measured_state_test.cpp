@@ -29,6 +29,13 @@ Controller with_measured_state(const std::string& name, const YAML::Node& ms, co
   return Controller::from_yaml(test::write_temp_yaml(c, "measured_state_" + tag));
 }
 
+// The Panda at rest in a pose away from its limits and singularities.
+State panda_at_rest(const Controller& c) {
+  State s = c.make_state();
+  s.q.tail(c.na()) << 0.1, -0.4, 0.05, -2.1, 0.02, 1.9, 0.7;
+  return s;
+}
+
 State go2_on_ground(Controller& c, const Controller::Targets& t) {
   const dynamics::Model& m = c.model();
   State s = c.make_state();
@@ -44,8 +51,7 @@ TEST(MeasuredState, OneTickPredictionIsThePreviousStepsVPlus) {
   ms["delay_ticks"] = 1;
   Controller c = with_measured_state("panda_free_space.yaml", ms, "delay");
   Controller::Targets t = c.make_targets();
-  State s = c.make_state();
-  s.q.tail(c.na()) << 0.1, -0.4, 0.05, -2.1, 0.02, 1.9, 0.7;
+  State s = panda_at_rest(c);
   s.v.tail(c.na()) << 0.2, -0.1, 0.05, 0.3, -0.2, 0.1, 0.4;
   c.hold(s, t);
   t[0].position.x() += 0.02;  // something to do
@@ -74,8 +80,7 @@ TEST(MeasuredState, EstimateStaysInTheQuantizationCell) {
   ms["joint_velocity_step"] = 0.01;
   Controller c = with_measured_state("panda_free_space.yaml", ms, "cell");
   Controller::Targets t = c.make_targets();
-  State s = c.make_state();
-  s.q.tail(c.na()) << 0.1, -0.4, 0.05, -2.1, 0.02, 1.9, 0.7;
+  State s = panda_at_rest(c);
   c.hold(s, t);
   Command cmd = c.make_command();
   ASSERT_TRUE(c.step(s, t, cmd) == StepStatus::kOk);
@@ -107,16 +112,16 @@ TEST(MeasuredState, EstimateStaysInTheQuantizationCell) {
 // (1 - k)/k times the per-tick prediction, inside the cell.
 TEST(MeasuredState, AGainBoundsTheDriftThatGainZeroLeavesAtTheCellsEdge) {
   constexpr double kStep = 0.05;
+  const double gains[2] = {0.0, 0.3};
   double settled_error[2] = {0.0, 0.0};
-  int i = 0;
-  for (const double gain : {0.0, 0.3}) {
+  for (int i = 0; i < 2; ++i) {
+    const double gain = gains[i];
     YAML::Node ms;
     ms["joint_velocity_gain"] = gain;
     ms["joint_velocity_step"] = kStep;
     Controller c = with_measured_state("panda_free_space.yaml", ms, "drift" + std::to_string(i));
     Controller::Targets t = c.make_targets();
-    State s = c.make_state();
-    s.q.tail(c.na()) << 0.1, -0.4, 0.05, -2.1, 0.02, 1.9, 0.7;
+    State s = panda_at_rest(c);
     c.hold(s, t);
     t[0].position.x() += 0.02;
     Command cmd = c.make_command();
@@ -136,7 +141,6 @@ TEST(MeasuredState, AGainBoundsTheDriftThatGainZeroLeavesAtTheCellsEdge) {
     if (gain > 0.0) {
       EXPECT_LE(settled_error[i], (1.0 - gain) / gain * largest_prediction + 1e-12);
     }
-    ++i;
   }
   EXPECT_NEAR(settled_error[0], kStep, 1e-12) << "gain 0: the error sits on the cell's edge";
   EXPECT_LT(settled_error[1], 0.5 * kStep) << "gain 0.3: well inside the cell";
