@@ -84,6 +84,9 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
   const bool frame_task = t.type == TaskType::kFramePosition || t.type == TaskType::kFrameOrientation ||
                           t.type == TaskType::kFramePose;
   if (frame_task) allowed.insert("frame");
+  const bool hold_task =
+      t.type == TaskType::kFramePosition || t.type == TaskType::kFrameOrientation || t.type == TaskType::kCom;
+  if (hold_task) allowed.insert("hold");
   if (t.type == TaskType::kContactForce) allowed = {"name", "type", "weight", "links", "mode", "target"};
   if (t.type == TaskType::kContactVelocity) allowed = {"name", "type", "weight", "links", "kp"};
   check_keys(n, file, key, allowed);
@@ -158,6 +161,21 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
     t.kp = read_axes(n["kp"], file, join_key(key, "kp"), t.dim, 0.0, "gain kp");
   }
   t.kd = read_axes(n["kd"], file, join_key(key, "kd"), t.dim, 0.0, "gain kd");
+  if (const YAML::Node h = n["hold"]) {
+    const std::string hk = join_key(key, "hold");
+    check_keys(h, file, hk, {"error", "release", "velocity"});
+    const auto positive = [&](const char* name, const YAML::Node& v) {
+      const double x = read_double(v, file, join_key(hk, name));
+      if (!(x > 0.0) || !std::isfinite(x))
+        throw ConfigError(file, join_key(hk, name), "must be a finite number > 0");
+      return x;
+    };
+    t.hold_error = positive("error", require(h, file, hk, "error"));
+    t.hold_velocity = positive("velocity", require(h, file, hk, "velocity"));
+    t.hold_release = h["release"] ? positive("release", h["release"]) : 2.0 * t.hold_error;
+    if (t.hold_release < t.hold_error)
+      throw ConfigError(file, join_key(hk, "release"), "must be >= hold.error");
+  }
 
   // Initial target.
   t.initial.joints_q = Eigen::VectorXd::Zero(na);

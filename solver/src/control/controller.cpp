@@ -66,6 +66,26 @@ bool target_finite(const TaskTarget& t, int na) noexcept {
          t.joints_a.allFinite();
 }
 
+// Whether a task's rows hold (ask J v+ = 0) this tick. The target must be at rest. The hold
+// engages when the error and the measured velocity over the weighted rows (a mask's rows of weight
+// 0 do not count) are within hold_error and hold_velocity, and once on, it stays on until the
+// error passes hold_release: the hold itself stops the motion, and releasing it on a velocity
+// reading's noise handed the pad back to the PD, which kept the noise's motion going.
+bool rest_hold(const TaskSpec& T, bool was_holding, const Eigen::Matrix<double, 6, 1>& e,
+               const Eigen::Matrix<double, 6, 1>& Jv, const Eigen::Matrix<double, 6, 1>& vdes,
+               const Eigen::Matrix<double, 6, 1>& aff) noexcept {
+  if (!(T.hold_error > 0.0)) return false;
+  double e2 = 0.0, v2 = 0.0;
+  for (int k = 0; k < T.dim; ++k) {
+    if (!(T.weight[k] > 0.0)) continue;
+    if (vdes[k] != 0.0 || aff[k] != 0.0) return false;
+    e2 += e[k] * e[k];
+    v2 += Jv[k] * Jv[k];
+  }
+  if (was_holding) return e2 <= T.hold_release * T.hold_release;
+  return e2 <= T.hold_error * T.hold_error && v2 <= T.hold_velocity * T.hold_velocity;
+}
+
 }  // namespace
 
 Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::Environment env,
@@ -102,6 +122,8 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
   }
 
   task_row_.clear();
+  holding_.assign(tasks_.size(), 0);
+  hold_ok_.assign(tasks_.size(), 0);
   m_task_ = 0;
   for (const TaskSpec& t : tasks_) {
     task_row_.push_back(m_task_);
@@ -202,6 +224,7 @@ int Controller::task_index(const std::string& name) const {
 void Controller::reset_warm_start() noexcept {
   solver_.reset_warm_start();
   prev_count_ = 0;
+  std::fill(holding_.begin(), holding_.end(), char{0});
   have_est_ = false;
   have_gap_pred_ = false;
 }
@@ -462,12 +485,26 @@ void Controller::build_tasks(const State& s, const Targets& targets) noexcept {
       }
       continue;
     }
+    hold_ok_[ti] = rest_hold(T, holding_[ti] != 0, e, Jv, vdes, aff) ? 1 : 0;
     for (int k = 0; k < T.dim; ++k) {
       const double ades = aff[k] + T.kp[k] * e[k] + T.kd[k] * (vdes[k] - Jv[k]);
       const double w = std::sqrt(T.weight[k] * x.weight_scale);
       J.row(k) *= w;
       r[k] = w * (Jv[k] + dt * (ades - drift[k]));
     }
+  }
+  // The holds on one frame (or on the CoM) act together: a frame holds only while every held task
+  // on it meets its conditions. Alone, the sanding pad's orientation hold also held through the
+  // slides (its target is at rest all along), where it trusted a velocity estimate good only to a
+  // wrist reading's step (0.03 rad/s): the pad turned up to the release band uncorrected.
+  for (std::size_t ti = 0; ti < tasks_.size(); ++ti) {
+    const TaskSpec& T = tasks_[ti];
+    if (!(T.hold_error > 0.0)) continue;
+    bool all = hold_ok_[ti] != 0;
+    for (std::size_t tj = 0; tj < tasks_.size() && all; ++tj)
+      if (tasks_[tj].hold_error > 0.0 && tasks_[tj].frame == T.frame) all = hold_ok_[tj] != 0;
+    holding_[ti] = all ? 1 : 0;
+    if (all) rt_.segment(task_row_[ti], T.dim).setZero();
   }
 }
 

@@ -208,6 +208,8 @@ class Controller {
   Eigen::VectorXd torque_limit_;  // na
   int nv_ = 0, na_ = 0, nc_ = 0, m_ = 0, m_limit_ = 0, m_task_ = 0;
   std::vector<int> task_row_;  // first row of each task
+  std::vector<char> holding_;  // per task: its rest hold is on (TaskSpec::hold_*)
+  std::vector<char> hold_ok_;  // per task, this tick: its own hold conditions are met
 
   // Workspace (sized in the constructor).
   Eigen::LLT<Eigen::MatrixXd> llt_;

@@ -54,7 +54,16 @@ struct TaskSpec {
   Eigen::VectorXd kd;               // dim, >= 0
   std::vector<int> contact_frames;  // kContactForce / kContactVelocity: frames of the task's contacts
   bool full_force = false;          // kContactForce: 3 rows (world force) instead of the normal
-  TaskTarget initial;               // target given in the YAML (make_targets starts from it)
+  // Rest hold (frame_position, frame_orientation, com; 0 = off): while the target is at rest (zero
+  // velocity and feed-forward), the rows ask for J v+ = 0 instead of the PD correction. It engages
+  // when the error and the measured velocity over the weighted rows are within hold_error and
+  // hold_velocity, and stays on until the error passes hold_release. Without it a resting target
+  // turns every micrometre of error and every quantization step of a velocity reading into a
+  // requested motion, which a loaded contact can only give by sliding.
+  double hold_error = 0.0;     // [m] or [rad]
+  double hold_release = 0.0;   // [m] or [rad], >= hold_error
+  double hold_velocity = 0.0;  // [m/s] or [rad/s]
+  TaskTarget initial;          // target given in the YAML (make_targets starts from it)
 };
 
 }  // namespace ciid::control
