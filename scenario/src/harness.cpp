@@ -173,6 +173,9 @@ void Harness::setup_trace() {
 }
 
 void TargetScript::start_phase(int p, long tick, double t) {
+  // The ending phase's changes at its end: a ramp as long as the phase reaches its value (the last
+  // update saw it one tick short, and a velocity ramped to rest would stay a hair above zero).
+  if (phase_ >= 0) apply_changes(sc_.phases[static_cast<std::size_t>(phase_)], t - phase_t0_, false);
   phase_ = p;
   phase_tick_ = tick;
   phase_t0_ = t;
@@ -211,7 +214,6 @@ void TargetScript::observe(long tick, bool ok, double normal_force) noexcept {
 }
 
 void TargetScript::update(long tick, double t, const control::State& state) {
-  const double dt = ctrl_.settings().dt;
   if (phase_ < 0) {
     ctrl_.hold(state, targets_);
     // The config's own force targets and weights stand until the script changes them.
@@ -241,8 +243,11 @@ void TargetScript::update(long tick, double t, const control::State& state) {
     if (!done || phase_ + 1 >= static_cast<int>(sc_.phases.size())) break;
     start_phase(phase_ + 1, tick, t);
   }
-  const Phase& p = sc_.phases[static_cast<std::size_t>(phase_)];
-  const double el = t - phase_t0_;
+  apply_changes(sc_.phases[static_cast<std::size_t>(phase_)], t - phase_t0_, true);
+}
+
+void TargetScript::apply_changes(const Phase& p, double el, bool integrate) {
+  const double dt = ctrl_.settings().dt;
   for (std::size_t i = 0; i < targets_.size(); ++i) {
     control::TaskTarget& x = targets_[i];
     const control::TaskTarget& x0 = phase_start_[i];
@@ -250,7 +255,7 @@ void TargetScript::update(long tick, double t, const control::State& state) {
     for (const TaskChange& ch : p.changes) {
       if (ch.task_index != static_cast<int>(i)) continue;
       double s = 1, ds = 0, dds = 0;
-      if (ch.ramp > 0.0) profile(ch.profile, el / ch.ramp, s, ds, dds);
+      if (ch.ramp > 0.0) profile(ch.profile, el >= ch.ramp - 1e-9 ? 1.0 : el / ch.ramp, s, ds, dds);
       const double inv = ch.ramp > 0.0 ? 1.0 / ch.ramp : 0.0;
       if (ch.position || ch.move) {
         const Eigen::Vector3d to = ch.position ? *ch.position : Eigen::Vector3d(x0.position + *ch.move);
@@ -275,7 +280,7 @@ void TargetScript::update(long tick, double t, const control::State& state) {
       if (ch.weight) x.weight_scale = x0.weight_scale + s * (*ch.weight - x0.weight_scale);
     }
     // Velocity targets move the position target along (the path is the integral).
-    if (vel_mode_[i] || vel_changed) x.position += dt * x.velocity.head<3>();
+    if (integrate && (vel_mode_[i] || vel_changed)) x.position += dt * x.velocity.head<3>();
   }
 }
 

@@ -2,9 +2,11 @@
 // dotted keys), the generated controller config and scene, and errors naming the key.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/control/controller.hpp"
 #include "ciid/scenario/scenario.hpp"
 #include "test_paths.hpp"
 
@@ -43,6 +45,45 @@ TEST(ScenarioLoad, ParametersReachTheControllerAndTheScene) {
   h.tick();
   EXPECT_NEAR(h.trace().col("frame_z")[0], 0.27, 1e-6);
   EXPECT_EQ(sc.phases.size(), 11u);
+  std::filesystem::remove_all(dir);
+}
+
+// A ramp as long as its phase reaches its value when the phase ends: the sanding's velocity is
+// exactly the speed through slide_x (ramped up over accelerate) and exactly zero through rest
+// (ramped down over stop), and the resting target stays where it is. Before, the last update of a
+// phase saw its ramp one tick short (smooth profile: 1 - 3.7e-7), and the rest phase kept a
+// velocity of ~1e-8 m/s, so a task's rest hold never saw its target at rest.
+TEST(ScenarioLoad, RampsEndOnTheirValueAtThePhaseEnd) {
+  const auto dir = tmp("ramps");
+  const scenario::Scenario sc =
+      scenario::load_scenario(test::config_path("scenarios/franka_sanding.yaml"), {}, dir);
+  control::Controller c = control::Controller::from_yaml(sc.controller_file.string());
+  scenario::TargetScript script(sc, c);
+  const int xy = c.task_index("pad_xy");
+  ASSERT_GE(xy, 0);
+  const control::State s = c.make_state();
+  const double dt = c.settings().dt;
+  int slide_ticks = 0, rest_ticks = 0;
+  Eigen::Vector3d rest_position = Eigen::Vector3d::Constant(std::nan(""));
+  for (long k = 0; k < 8000; ++k) {
+    script.update(k, static_cast<double>(k) * dt, s);
+    script.observe(k, true, 100.0);  // ends the touch phase at its minimum duration
+    const control::TaskTarget& x = script.targets()[static_cast<std::size_t>(xy)];
+    const std::string& phase = sc.phases[static_cast<std::size_t>(script.phase())].name;
+    if (phase == "slide_x") {
+      ++slide_ticks;
+      EXPECT_EQ(x.velocity[0], 0.05) << "tick " << k;
+      EXPECT_EQ(x.acceleration.head<3>().norm(), 0.0) << "tick " << k;
+    }
+    if (phase == "rest") {
+      if (rest_ticks++ == 0) rest_position = x.position;
+      EXPECT_EQ(x.velocity.norm(), 0.0) << "tick " << k;
+      EXPECT_EQ(x.acceleration.norm(), 0.0) << "tick " << k;
+      EXPECT_EQ((x.position - rest_position).norm(), 0.0) << "tick " << k;
+    }
+  }
+  EXPECT_EQ(slide_ticks, 1600);
+  EXPECT_GT(rest_ticks, 1000);
   std::filesystem::remove_all(dir);
 }
 

@@ -148,6 +148,9 @@ class TargetScript {
 
  private:
   void start_phase(int p, long tick, double t);
+  // Writes the phase's task changes at `el` seconds into it; a ramp within 1e-9 s of its end
+  // counts as ended. `integrate`: velocity targets move the position targets one tick.
+  void apply_changes(const Phase& p, double el, bool integrate);
 
   const Scenario& sc_;
   control::Controller& ctrl_;
