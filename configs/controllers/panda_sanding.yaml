@@ -31,8 +31,12 @@ solver:
   # A warm start keeps a sticking pad sticking while its force stays inside the cone, which with
   # cheap torques it does while the path pulls the pad away: on a one-tick-old state the pad never
   # slid (path 13 cm off). The check polishes the sliding piece too when the no-slip rows pull.
+  # The threshold is relative to a gradient scale that the 1e6 force weight sets: at 30 N, 1e-6
+  # kept the pad stuck 0.25 s into the accelerate phase (pull 0.35 against 0.42; path max 5.7 mm).
+  # 1e-7 then slid at rest on CAN data (quantized + lag: 5 of 30 variations within bounds, 24 at
+  # 3e-7; docs/controller.md, "Rest hold").
   polish_try_slide: true
-  polish_slide_threshold: 1.0e-6
+  polish_slide_threshold: 3.0e-7
 tasks:
   - name: pad_xy
     type: frame_position
@@ -41,6 +45,10 @@ tasks:
     weight: 100
     kp: 400
     kd: 40
+    # At rest the PD would continue every velocity-reading step and correct every micrometre, and
+    # the pad can only give that by sliding: it slid in half the rest ticks on CAN data. Held
+    # within 1 mm and 5 mm/s (released past 2 mm), together with the orientation hold below.
+    hold: {error: 1.0e-3, velocity: 5.0e-3}
     target:
       velocity: [0.05, 0.0, 0.0]
   - name: pad_orientation
@@ -52,6 +60,8 @@ tasks:
     weight: 1.0e4
     kp: 100
     kd: 20
+    # Holds only with pad_xy (the holds on one frame act together), so not through the slides.
+    hold: {error: 0.02, velocity: 0.05}
     target:
       rpy: [3.141592653589793, 0.0, 0.0]
   - name: pad_force

@@ -575,7 +575,9 @@ TEST(CanPathScenario, FrankaSandingWithinBoundsOnTheOneTickOldState) {
 // gain 0.3 with delay_ticks 1, the height held at the table): 14 of 30 variations meet every bound
 // here (4 before), the worst force max 29 N (was 1.1 kN); the nominal misses (force max 6.05 N,
 // stick at rest 0.88), force = 30 too (force max 29 N, path max 5.8 mm), while the guest's 7.5 s run
-// over vcan meets every bound (scenario_can_vm_franka_sanding).
+// over vcan meets every bound (scenario_can_vm_franka_sanding). Session 12 (the rest hold on the
+// pad, polish_slide_threshold 3e-7): 24 of 30, none missing the stick at rest; the nominal run
+// passes, force = 30 misses force max only (3.39 N of 3).
 TEST(CanPathScenario, DISABLED_FrankaSandingWithinBoundsOnTheQuantizedOneTickOldState) {
   for (const std::vector<std::string>& sets :
        {std::vector<std::string>{}, std::vector<std::string>{"force=30"}}) {
