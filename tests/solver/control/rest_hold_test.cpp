@@ -89,21 +89,38 @@ Eigen::VectorXd step_v(Controller& c, const State& s, const Controller::Targets&
   return cmd.v_next;
 }
 
+// The pad tasks with both holds and the same controller without them, targets held at one state.
+struct HeldAndPd {
+  explicit HeldAndPd(const std::string& tag)
+      : held(panda(hold_node(1e-3, 5e-3), hold_node(0.02, 0.05), tag)),
+        pd(panda(YAML::Node(), YAML::Node(), tag + "_pd")),
+        th(held.make_targets()),
+        tp(pd.make_targets()),
+        s0(panda_at(held)) {
+    held.hold(s0, th);
+    pd.hold(s0, tp);
+  }
+  // The same target change on both.
+  template <class Edit>
+  void edit(Edit&& f) {
+    f(th);
+    f(tp);
+  }
+  Controller held, pd;
+  Controller::Targets th, tp;
+  State s0;
+};
+
 // 0.3 mm off and moving at 1 mm/s, 0.01 rad/s: within both bands, the held rows ask v+ = 0; the PD
 // asks (1 − kd dt) v + kp dt e ≈ 1.0 mm/s. The held pad moves at under 1e-3 of that (measured
 // 9e-8 m/s: the posture task and the torque regularization are all that is left to pull).
 TEST(RestHold, WithinTheBandsTheTasksAskForZeroVelocity) {
-  Controller held = panda(hold_node(1e-3, 5e-3), hold_node(0.02, 0.05), "held");
-  Controller pd = panda(YAML::Node(), YAML::Node(), "pd");
-  Controller::Targets th = held.make_targets(), tp = pd.make_targets();
-  const State s0 = panda_at(held);
-  held.hold(s0, th);
-  pd.hold(s0, tp);
-  for (Controller::Targets* t : {&th, &tp}) (*t)[0].position.x() += 3e-4;
-  const State s = with_pad_velocity(held, s0, {1e-3, 0.0, 0.0}, {0.0, 0.01, 0.0});
-  ASSERT_NEAR(pad_velocity(held, s, s.v)[0], 1e-3, 1e-12);
-  const dynamics::Vector6d vh = pad_velocity(held, s, step_v(held, s, th));
-  const dynamics::Vector6d vp = pad_velocity(pd, s, step_v(pd, s, tp));
+  HeldAndPd c("held");
+  c.edit([](Controller::Targets& t) { t[0].position.x() += 3e-4; });
+  const State s = with_pad_velocity(c.held, c.s0, {1e-3, 0.0, 0.0}, {0.0, 0.01, 0.0});
+  ASSERT_NEAR(pad_velocity(c.held, s, s.v)[0], 1e-3, 1e-12);
+  const dynamics::Vector6d vh = pad_velocity(c.held, s, step_v(c.held, s, c.th));
+  const dynamics::Vector6d vp = pad_velocity(c.pd, s, step_v(c.pd, s, c.tp));
   EXPECT_LT(vh.head<3>().norm(), 1e-6) << vh.transpose();
   EXPECT_LT(vh.tail<3>().norm(), 1e-6) << vh.transpose();
   EXPECT_NEAR(vp[0], 0.98e-3 + 1e-3 * 100.0 * 3e-4, 2e-5) << "the PD continues the motion";
@@ -119,18 +136,13 @@ TEST(RestHold, OutsideTheBandsOrMovingItIsThePd) {
   for (const Case& k :
        {Case{3e-3, 1e-3, 0.0, "error beyond the band"}, Case{3e-4, 8e-3, 0.0, "velocity beyond the band"},
         Case{3e-4, 1e-3, 0.05, "target moving"}}) {
-    Controller held = panda(hold_node(1e-3, 5e-3), hold_node(0.02, 0.05), "held_out");
-    Controller pd = panda(YAML::Node(), YAML::Node(), "pd_out");
-    Controller::Targets th = held.make_targets(), tp = pd.make_targets();
-    const State s0 = panda_at(held);
-    held.hold(s0, th);
-    pd.hold(s0, tp);
-    for (Controller::Targets* t : {&th, &tp}) {
-      (*t)[0].position.x() += k.dx;
-      (*t)[0].velocity[0] = k.target_vx;
-    }
-    const State s = with_pad_velocity(held, s0, {k.vx, 0.0, 0.0}, Eigen::Vector3d::Zero());
-    EXPECT_EQ((step_v(held, s, th) - step_v(pd, s, tp)).norm(), 0.0) << k.what;
+    HeldAndPd c("out");
+    c.edit([&](Controller::Targets& t) {
+      t[0].position.x() += k.dx;
+      t[0].velocity[0] = k.target_vx;
+    });
+    const State s = with_pad_velocity(c.held, c.s0, {k.vx, 0.0, 0.0}, Eigen::Vector3d::Zero());
+    EXPECT_EQ((step_v(c.held, s, c.th) - step_v(c.pd, s, c.tp)).norm(), 0.0) << k.what;
   }
 }
 
@@ -162,19 +174,13 @@ TEST(RestHold, LatchesUntilTheErrorPassesTheRelease) {
 // The two tasks on the pad hold together: the orientation out of its band keeps the position
 // task's hold off as well.
 TEST(RestHold, TheHoldsOnOneFrameActTogether) {
-  Controller held = panda(hold_node(1e-3, 5e-3), hold_node(0.02, 0.05), "together");
-  Controller pd = panda(YAML::Node(), YAML::Node(), "together_pd");
-  Controller::Targets th = held.make_targets(), tp = pd.make_targets();
-  const State s0 = panda_at(held);
-  held.hold(s0, th);
-  pd.hold(s0, tp);
-  for (Controller::Targets* t : {&th, &tp}) {
-    (*t)[0].position.x() += 3e-4;
-    (*t)[1].rotation =
-        Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitX()).toRotationMatrix() * (*t)[1].rotation;
-  }
-  const State s = with_pad_velocity(held, s0, {1e-3, 0.0, 0.0}, Eigen::Vector3d::Zero());
-  EXPECT_EQ((step_v(held, s, th) - step_v(pd, s, tp)).norm(), 0.0);
+  HeldAndPd c("together");
+  c.edit([](Controller::Targets& t) {
+    t[0].position.x() += 3e-4;
+    t[1].rotation = Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitX()).toRotationMatrix() * t[1].rotation;
+  });
+  const State s = with_pad_velocity(c.held, c.s0, {1e-3, 0.0, 0.0}, Eigen::Vector3d::Zero());
+  EXPECT_EQ((step_v(c.held, s, c.th) - step_v(c.pd, s, c.tp)).norm(), 0.0);
 }
 
 TEST(RestHold, ConfigErrorsNameTheKey) {
