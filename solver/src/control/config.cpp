@@ -163,7 +163,7 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
   t.kd = read_axes(n["kd"], file, join_key(key, "kd"), t.dim, 0.0, "gain kd");
   if (const YAML::Node h = n["hold"]) {
     const std::string hk = join_key(key, "hold");
-    check_keys(h, file, hk, {"error", "release", "velocity"});
+    check_keys(h, file, hk, {"error", "release", "velocity", "release_velocity"});
     const auto positive = [&](const char* name, const YAML::Node& v) {
       const double x = read_double(v, file, join_key(hk, name));
       if (!(x > 0.0) || !std::isfinite(x))
@@ -173,6 +173,10 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
     t.hold_error = positive("error", require(h, file, hk, "error"));
     t.hold_velocity = positive("velocity", require(h, file, hk, "velocity"));
     t.hold_release = h["release"] ? positive("release", h["release"]) : 2.0 * t.hold_error;
+    t.hold_release_velocity =
+        h["release_velocity"] ? positive("release_velocity", h["release_velocity"]) : 4.0 * t.hold_velocity;
+    if (t.hold_release_velocity < t.hold_velocity)
+      throw ConfigError(file, join_key(hk, "release_velocity"), "must be >= hold.velocity");
     if (t.hold_release < t.hold_error)
       throw ConfigError(file, join_key(hk, "release"), "must be >= hold.error");
   }

@@ -69,8 +69,10 @@ bool target_finite(const TaskTarget& t, int na) noexcept {
 // Whether a task's rows hold (ask J v+ = 0) this tick. The target must be at rest. The hold
 // engages when the error and the measured velocity over the weighted rows (a mask's rows of weight
 // 0 do not count) are within hold_error and hold_velocity, and once on, it stays on until the
-// error passes hold_release: the hold itself stops the motion, and releasing it on a velocity
-// reading's noise handed the pad back to the PD, which kept the noise's motion going.
+// error passes hold_release or the velocity hold_release_velocity. The hold itself stops the
+// motion, and releasing it on a velocity reading's noise handed the pad back to the PD, which kept
+// the noise's motion going; but a held task asks for a stop within one tick, and on a glitch of
+// the velocity estimate that saturated the torques and the solves hit the iteration limit.
 bool rest_hold(const TaskSpec& T, bool was_holding, const Eigen::Matrix<double, 6, 1>& e,
                const Eigen::Matrix<double, 6, 1>& Jv, const Eigen::Matrix<double, 6, 1>& vdes,
                const Eigen::Matrix<double, 6, 1>& aff) noexcept {
@@ -82,7 +84,8 @@ bool rest_hold(const TaskSpec& T, bool was_holding, const Eigen::Matrix<double, 
     e2 += e[k] * e[k];
     v2 += Jv[k] * Jv[k];
   }
-  if (was_holding) return e2 <= T.hold_release * T.hold_release;
+  if (was_holding)
+    return e2 <= T.hold_release * T.hold_release && v2 <= T.hold_release_velocity * T.hold_release_velocity;
   return e2 <= T.hold_error * T.hold_error && v2 <= T.hold_velocity * T.hold_velocity;
 }
 

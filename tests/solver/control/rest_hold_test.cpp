@@ -147,7 +147,8 @@ TEST(RestHold, OutsideTheBandsOrMovingItIsThePd) {
 }
 
 // Engaged, the hold stays on when the velocity leaves its band (the hold is what stops it) and goes
-// off when the error passes the release (here the default, twice the error band).
+// off when the error passes the release (here the default, twice the error band) or the velocity
+// passes the release velocity (default four times the velocity band).
 TEST(RestHold, LatchesUntilTheErrorPassesTheRelease) {
   Controller held = panda(hold_node(1e-3, 5e-3), YAML::Node(), "latch");
   Controller::Targets t = held.make_targets();
@@ -169,6 +170,13 @@ TEST(RestHold, LatchesUntilTheErrorPassesTheRelease) {
   // Back within the release but the velocity beyond the band: not re-engaged.
   t[0].position.x() -= 2e-3;
   EXPECT_GT(pad_velocity(held, fast, step_v(held, fast, t))[0], 7e-3);
+  // Re-engaged at 1 mm/s, then 25 mm/s: past the release velocity (default 4 × 5 mm/s), the PD's
+  // request again. Held, a velocity glitch of the estimate asked a stop within one tick, and on the
+  // sanding the torques saturated and the solves hit the iteration limit.
+  EXPECT_LT(pad_velocity(held, slow, step_v(held, slow, t)).head<3>().norm(), 1e-6);
+  const State glitch = with_pad_velocity(held, s0, {25e-3, 0.0, 0.0}, Eigen::Vector3d::Zero());
+  EXPECT_NEAR(pad_velocity(held, glitch, step_v(held, glitch, t))[0], 0.98 * 25e-3 + 1e-3 * 100.0 * 5e-4,
+              2e-5);
 }
 
 // The two tasks on the pad hold together: the orientation out of its band keeps the position
@@ -188,17 +196,19 @@ TEST(RestHold, ConfigErrorsNameTheKey) {
     YAML::Node hold;
     std::string key;
   };
-  YAML::Node no_velocity, negative, release_low, unknown, not_finite;
+  YAML::Node no_velocity, negative, release_low, release_velocity_low, unknown, not_finite;
   no_velocity["error"] = 1e-3;
   negative = hold_node(-1e-3, 5e-3);
   release_low = hold_node(1e-3, 5e-3);
   release_low["release"] = 5e-4;
+  release_velocity_low = hold_node(1e-3, 5e-3);
+  release_velocity_low["release_velocity"] = 1e-3;
   unknown = hold_node(1e-3, 5e-3);
   unknown["gain"] = 1.0;
   not_finite = hold_node(1e-3, std::numeric_limits<double>::infinity());
-  for (const Bad& b :
-       {Bad{no_velocity, "hold.velocity"}, Bad{negative, "hold.error"}, Bad{release_low, "hold.release"},
-        Bad{unknown, "hold.gain"}, Bad{not_finite, "hold.velocity"}}) {
+  for (const Bad& b : {Bad{no_velocity, "hold.velocity"}, Bad{negative, "hold.error"},
+                       Bad{release_low, "hold.release"}, Bad{release_velocity_low, "hold.release_velocity"},
+                       Bad{unknown, "hold.gain"}, Bad{not_finite, "hold.velocity"}}) {
     try {
       (void)panda(b.hold, YAML::Node(), "bad");
       ADD_FAILURE() << "no error for " << b.key;

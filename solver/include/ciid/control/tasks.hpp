@@ -57,13 +57,15 @@ struct TaskSpec {
   // Rest hold (frame_position, frame_orientation, com; 0 = off): while the target is at rest (zero
   // velocity and feed-forward), the rows ask for J v+ = 0 instead of the PD correction. It engages
   // when the error and the measured velocity over the weighted rows are within hold_error and
-  // hold_velocity, and stays on until the error passes hold_release. Without it a resting target
+  // hold_velocity, and stays on until the error passes hold_release or the velocity passes
+  // hold_release_velocity. Without it a resting target
   // turns every micrometre of error and every quantization step of a velocity reading into a
   // requested motion, which a loaded contact can only give by sliding.
-  double hold_error = 0.0;     // [m] or [rad]
-  double hold_release = 0.0;   // [m] or [rad], >= hold_error
-  double hold_velocity = 0.0;  // [m/s] or [rad/s]
-  TaskTarget initial;          // target given in the YAML (make_targets starts from it)
+  double hold_error = 0.0;             // [m] or [rad]
+  double hold_release = 0.0;           // [m] or [rad], >= hold_error
+  double hold_velocity = 0.0;          // [m/s] or [rad/s]
+  double hold_release_velocity = 0.0;  // [m/s] or [rad/s], >= hold_velocity
+  TaskTarget initial;                  // target given in the YAML (make_targets starts from it)
 };
 
 }  // namespace ciid::control
