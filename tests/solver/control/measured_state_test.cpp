@@ -14,6 +14,7 @@
 #include "controller_yaml.hpp"
 #include "go2_standing.hpp"
 #include "own_plant.hpp"
+#include "panda_at_rest.hpp"
 #include "test_paths.hpp"
 
 namespace {
@@ -30,11 +31,6 @@ Controller with_measured_state(const std::string& name, const YAML::Node& ms, co
 }
 
 // The Panda at rest in a pose away from its limits and singularities.
-State panda_at_rest(const Controller& c) {
-  State s = c.make_state();
-  s.q.tail(c.na()) << 0.1, -0.4, 0.05, -2.1, 0.02, 1.9, 0.7;
-  return s;
-}
 
 State go2_on_ground(Controller& c, const Controller::Targets& t) {
   const dynamics::Model& m = c.model();
@@ -51,7 +47,7 @@ TEST(MeasuredState, OneTickPredictionIsThePreviousStepsVPlus) {
   ms["delay_ticks"] = 1;
   Controller c = with_measured_state("panda_free_space.yaml", ms, "delay");
   Controller::Targets t = c.make_targets();
-  State s = panda_at_rest(c);
+  State s = test::panda_at_rest(c);
   s.v.tail(c.na()) << 0.2, -0.1, 0.05, 0.3, -0.2, 0.1, 0.4;
   c.hold(s, t);
   t[0].position.x() += 0.02;  // something to do
@@ -80,7 +76,7 @@ TEST(MeasuredState, EstimateStaysInTheQuantizationCell) {
   ms["joint_velocity_step"] = 0.01;
   Controller c = with_measured_state("panda_free_space.yaml", ms, "cell");
   Controller::Targets t = c.make_targets();
-  State s = panda_at_rest(c);
+  State s = test::panda_at_rest(c);
   c.hold(s, t);
   Command cmd = c.make_command();
   ASSERT_TRUE(c.step(s, t, cmd) == StepStatus::kOk);
@@ -121,7 +117,7 @@ TEST(MeasuredState, AGainBoundsTheDriftThatGainZeroLeavesAtTheCellsEdge) {
     ms["joint_velocity_step"] = kStep;
     Controller c = with_measured_state("panda_free_space.yaml", ms, "drift" + std::to_string(i));
     Controller::Targets t = c.make_targets();
-    State s = panda_at_rest(c);
+    State s = test::panda_at_rest(c);
     c.hold(s, t);
     t[0].position.x() += 0.02;
     Command cmd = c.make_command();

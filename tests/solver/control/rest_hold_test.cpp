@@ -15,6 +15,7 @@
 #include "ciid/control/controller.hpp"
 #include "ciid/dynamics/algorithms.hpp"
 #include "controller_yaml.hpp"
+#include "panda_at_rest.hpp"
 
 namespace {
 
@@ -55,12 +56,6 @@ Controller panda(const YAML::Node& pos_hold, const YAML::Node& ori_hold, const s
   return Controller::from_yaml(test::write_temp_yaml(panda_yaml(pos_hold, ori_hold), "rest_hold_" + tag));
 }
 
-State panda_at(const Controller& c) {
-  State s = c.make_state();
-  s.q.tail(c.na()) << 0.1, -0.4, 0.05, -2.1, 0.02, 1.9, 0.7;
-  return s;
-}
-
 // The pad's spatial velocity (linear, angular; world axes) at v.
 dynamics::Vector6d pad_velocity(const Controller& c, const State& s, const Eigen::VectorXd& v) {
   dynamics::Data d(c.model());
@@ -96,7 +91,7 @@ struct HeldAndPd {
         pd(panda(YAML::Node(), YAML::Node(), tag + "_pd")),
         th(held.make_targets()),
         tp(pd.make_targets()),
-        s0(panda_at(held)) {
+        s0(test::panda_at_rest(held)) {
     held.hold(s0, th);
     pd.hold(s0, tp);
   }
@@ -152,7 +147,7 @@ TEST(RestHold, OutsideTheBandsOrMovingItIsThePd) {
 TEST(RestHold, LatchesUntilTheErrorPassesTheRelease) {
   Controller held = panda(hold_node(1e-3, 5e-3), YAML::Node(), "latch");
   Controller::Targets t = held.make_targets();
-  const State s0 = panda_at(held);
+  const State s0 = test::panda_at_rest(held);
   held.hold(s0, t);
   t[0].position.x() += 5e-4;
   // Engage: within both bands.
@@ -232,7 +227,7 @@ TEST(RestHold, ConfigErrorsNameTheKey) {
 TEST(RestHold, StepNeverAllocates) {
   Controller held = panda(hold_node(1e-3, 5e-3), hold_node(0.02, 0.05), "alloc");
   Controller::Targets t = held.make_targets();
-  const State s0 = panda_at(held);
+  const State s0 = test::panda_at_rest(held);
   held.hold(s0, t);
   const State slow = with_pad_velocity(held, s0, {1e-3, 0.0, 0.0}, Eigen::Vector3d::Zero());
   const State fast = with_pad_velocity(held, s0, {8e-3, 0.0, 0.0}, Eigen::Vector3d::Zero());

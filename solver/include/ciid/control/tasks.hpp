@@ -58,9 +58,9 @@ struct TaskSpec {
   // velocity and feed-forward), the rows ask for J v+ = 0 instead of the PD correction. It engages
   // when the error and the measured velocity over the weighted rows are within hold_error and
   // hold_velocity, and stays on until the error passes hold_release or the velocity passes
-  // hold_release_velocity. Without it a resting target
-  // turns every micrometre of error and every quantization step of a velocity reading into a
-  // requested motion, which a loaded contact can only give by sliding.
+  // hold_release_velocity. Without it a resting target turns every micrometre of error and every
+  // quantization step of a velocity reading into a requested motion, which a loaded contact can
+  // only give by sliding.
   double hold_error = 0.0;             // [m] or [rad]
   double hold_release = 0.0;           // [m] or [rad], >= hold_error
   double hold_velocity = 0.0;          // [m/s] or [rad/s]
