@@ -14,6 +14,13 @@ parameters:
   flight_orientation_weight: 0.1
   flight_posture_weight: 100.0
   land_sink: 0.03      # m, the height target at touchdown is this far below standing
+  # At touchdown the height target drops this far below the landing height and comes back over
+  # recover_time: a hard landing squats (base down to 8-20 cm), and a target still at the standing
+  # height turned the rise from there into a second hop (the critically damped PD peaks at ~1.7 m/s
+  # from 25 cm below), the feet leaving the ground (20 variations: 13 of 20 within bounds in
+  # lockstep and on the CAN path; 16 and 16 with it, docs/scenarios.md).
+  absorb: 0.15         # m
+  recover_time: 0.3    # s
   land_posture_weight: 30.0  # posture weight scale after touchdown (brings every foot down)
   # After touchdown the `stance` task (contact_velocity): a foot within the contact margin but above
   # the ground is asked down at kp * gap (weight on the normal axis: 1-5 measured to re-make all
@@ -95,10 +102,14 @@ script:
   - name: land         # the base task takes over again and brakes the fall
     duration: 0.3
     tasks:
-      base: {weight: 1.0, move: [0.0, 0.0, $land_sink], ramp: 0.0}
+      base: {weight: 1.0, move: [0.0, 0.0, "${land_sink - absorb}"], ramp: 0.0}
       base_orientation: {weight: 1.0, ramp: 0.1}
       posture: {weight: $land_posture_weight, ramp: 0.1}
       stance: {weight: 1.0, ramp: 0.0}
+  - name: recover      # the height target back to standing (smooth ramp)
+    duration: $recover_time
+    tasks:
+      base: {move: [0.0, 0.0, $absorb]}
   - name: hold
     duration: 1.0
     expect: stick
