@@ -36,6 +36,27 @@ Sequence make_sequence(Eigen::Index na, Eigen::Index nc, Eigen::Index m, int tic
   return s;
 }
 
+// Cold solves of `count` independent problems (seeds 0..count-1): how many end Solved, and their
+// median time. A controller solves cold on its first tick and after a reset only, but a cold solve
+// that fails leaves the next warm start nothing good to start from.
+void report_cold(const char* name, Eigen::Index nc, bool patch, bool polish, int count = 20) {
+  std::vector<double> t;
+  int solved = 0;
+  for (int seed = 0; seed < count; ++seed) {
+    std::mt19937 rng(static_cast<unsigned>(1234 + seed));
+    const Problem p = patch ? test::patch_problem(rng, nc) : test::random_problem(rng, 12, nc, 18, true);
+    Solver solver(p.dims());
+    solver.problem = p;
+    solver.settings.polish = polish;
+    const auto t0 = std::chrono::steady_clock::now();
+    solved += solver.solve() == Status::Solved;
+    t.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(t.begin(), t.end());
+  std::printf("%-22s cold solved %3d/%d  time us: median %8.1f max %8.1f\n", name, solved, count,
+              t[t.size() / 2], t.back());
+}
+
 bool g_polish = true;  // the polish (the default) and the cold neighbourhood search, or the ALM alone
 
 double pct(std::vector<double> v, double q) {
@@ -121,6 +142,14 @@ int main(int argc, char** argv) {
       char name[40];
       std::snprintf(name, sizeof name, "4 feet nc=%d", nc);
       report(name, 12, nc, 18, true, 200, true);
+    }
+    std::printf("\nCold solves of 20 independent problems per size (na = 12, m = 18, default settings)\n");
+    for (bool patch : {false, true}) {
+      for (int nc : {1, 2, 4, 8, 16}) {
+        char name[40];
+        std::snprintf(name, sizeof name, "%s nc=%d", patch ? "4 feet" : "random", nc);
+        report_cold(name, nc, patch, g_polish);
+      }
     }
   }
   benchmark::Initialize(&argc, argv);

@@ -58,3 +58,6 @@ metrics:
   feet_on_ground:     {kind: contact_fraction, min: 1.0}
   contacts_remade:    {window: 0.2, min: 4}
   failures:           {max: 0}
+  # Ticks whose solve stopped at max_iter (5 ms each at the Go2's size): 48 of 2000 before the
+  # polish's analytic-Hessian fallback (the feet sliding under the push), 0 with it.
+  not_converged:      {kind: not_converged_fraction, max: 0.005}

@@ -37,6 +37,9 @@ constexpr int kMaxMultiplierIter = 30;
 constexpr int kStallCheckIter = 4;
 constexpr double kStallRatio = 0.9;
 constexpr double kAngleStep = 1e-5;  // finite-difference step of the angle Hessian (rad)
+// An angle gradient this many times its tolerance is stationary once no Newton step decreases the
+// objective: the envelope gradient is good to ~1e-7 relative only (the multiplier iteration).
+constexpr double kAngleFloorFactor = 10;
 
 template <class V>
 double inf_norm(const Eigen::MatrixBase<V>& v) {
@@ -953,11 +956,11 @@ bool fd_angle_hessian(const Problem& p, const Settings& st, Workspace& w, const 
 }
 
 // The angle Hessian at the current solution (the base point saved in w.px_save, w.pgrad0,
-// w.ptheta0): analytic on the piece's factor (Settings::polish_analytic_hessian), else by finite
+// w.ptheta0): analytic on the piece's factor when `analytic`, else (or when that fails) by finite
 // differences. Kp is free afterwards.
-bool angle_hessian(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol, int& solves) {
-  const bool ok = (st.polish_analytic_hessian && analytic_angle_hessian(p, w, tol)) ||
-                  fd_angle_hessian(p, st, w, tol, solves);
+bool angle_hessian(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol, int& solves,
+                   bool analytic) {
+  const bool ok = (analytic && analytic_angle_hessian(p, w, tol)) || fd_angle_hessian(p, st, w, tol, solves);
   w.pfact_nz = w.pfact_ng = -1;
   return ok;
 }
@@ -965,15 +968,15 @@ bool angle_hessian(const Problem& p, const Settings& st, Workspace& w, const Tol
 // Newton step on the sliding angles from the current solution (w.px, w.nu, w.pgrad), with the
 // analytic Hessian (finite differences when it fails) and a backtracking line search on the objective. Leaves
 // the accepted point evaluated. False when no decrease could be found or the solve budget ran out.
-bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol,
-                       int& solves) {
+bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol, int& solves,
+                       bool analytic) {
   const Index nc = w.dims.nc;
   w.px_save = w.px;
   w.pgrad0 = w.pgrad;
   w.ptheta0 = w.ptheta;
   const double v0 = objective_of(w, w.px);
   // Hessian over the sliding contacts (the others get an identity row).
-  if (!angle_hessian(p, st, w, tol, solves)) return false;
+  if (!angle_hessian(p, st, w, tol, solves, analytic)) return false;
   // Newton when the Hessian is positive definite; otherwise (V is concave in some angle, common
   // on the cone's boundary) the steepest descent, scaled to the longest step allowed: a Newton step
   // shifted into definiteness would crawl (0.02 rad per solve) across a concave stretch.
@@ -1015,13 +1018,13 @@ enum class TieStep { Converged, Stepped, Failed };
 // line search on V + M|h|. Converged: h ≈ 0 and ∇V + mult ∇h ≈ 0, the base point re-evaluated and
 // mult (≥ 0 when the bound binds) returned. Expects w.pgrad = ∇V at the current solution.
 TieStep tied_newton_step(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol,
-                         double gtol, int& solves, double& mult) {
+                         double gtol, int& solves, double& mult, bool analytic) {
   const Index nc = w.dims.nc;
   w.px_save = w.px;
   w.pgrad0 = w.pgrad;
   w.ptheta0 = w.ptheta;
   const double v0 = objective_of(w, w.px), h0 = tied_value(p, w);
-  if (!angle_hessian(p, st, w, tol, solves)) return TieStep::Failed;
+  if (!angle_hessian(p, st, w, tol, solves, analytic)) return TieStep::Failed;
   // u = H⁻¹∇V (in pgrad), v = H⁻¹∇h (in pv), H shifted until positive definite.
   double shift = 0;
   const double hscale = std::max(inf_norm(w.pH.diagonal()), 1e-300);
@@ -1197,7 +1200,9 @@ void guess_from_iterate(const Problem& p, Workspace& w) noexcept {
   w.polish_valid = true;
 }
 
-PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcept {
+PolishOutcome polish(const Problem& p, const Settings& settings, Workspace& w) noexcept {
+  // A copy (scalars only): the switch to the analytic Hessian below extends the solve budget.
+  Settings st = settings;
   PolishOutcome out;
   const Index n = w.dims.na + 3 * w.dims.nc;
   if (n == 0 || !w.polish_valid) return out;
@@ -1207,6 +1212,9 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
   w.ps.setZero();
   set_tolerances();
   bool evaluated = false, released = false;
+  // The angle steps' Hessian: analytic per the setting, and from the first failed step on.
+  bool analytic = st.polish_analytic_hessian;
+  bool at_floor = false;  // an analytic step found no decrease: accept kAngleFloorFactor x gtol
   int early_sticks = static_cast<int>(w.dims.nc);
   while (out.solves < st.polish_max_solves) {
     if (!evaluated) {
@@ -1244,7 +1252,7 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
     const double gtol = tol.grad * std::max(inf_norm(w.px), 1e-300) + 1e-14 * std::abs(objective_of(w, w.px));
     if (w.ptied >= 0) {
       double mult = 0;
-      const TieStep ts = tied_newton_step(p, st, w, tol, gtol, out.solves, mult);
+      const TieStep ts = tied_newton_step(p, st, w, tol, gtol, out.solves, mult, analytic);
       if (ts == TieStep::Failed) break;
       if (ts == TieStep::Stepped) continue;
       if (mult < -tol.grad) {
@@ -1252,8 +1260,9 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
         continue;
       }
     }
-    // Stationary (a tied bound's step found nothing to do, or the free angles' gradient vanishes).
-    if (w.ptied >= 0 || gmax <= gtol) {
+    // Stationary (a tied bound's step found nothing to do, or the free angles' gradient vanishes,
+    // or is within a few tolerances where no step decreases the objective any more).
+    if (w.ptied >= 0 || gmax <= gtol || (at_floor && gmax <= kAngleFloorFactor * gtol)) {
       if (correct_guess(p, w, tol, true, early_sticks) > 0) {
         evaluated = false;
         continue;
@@ -1262,7 +1271,27 @@ PolishOutcome polish(const Problem& p, const Settings& st, Workspace& w) noexcep
       out.success = true;
       return out;
     }
-    if (!angle_newton_step(p, st, w, tol, out.solves)) break;
+    if (!angle_newton_step(p, st, w, tol, out.solves, analytic)) {
+      // The finite differences are good to ~1e-2 only: near the optimum, at tight tolerances, their
+      // step can stop decreasing the objective while the gradient is still above tolerance (Go2
+      // pushed sideways, two or three feet sliding, eps 1e-10: 48 ticks ran the augmented
+      // Lagrangian to max_iter, 5 ms each). Go on from the step's base point with the analytic
+      // Hessian, which settles there in a few solves, with half the budget again for them.
+      // With the analytic Hessian too: the angles sit at the precision floor of the piece's solves
+      // when the gradient is within a few tolerances (Go2 own-plant stance, four feet sliding:
+      // 1.06 x the tolerance); the base point is then the solution. Not in the neighbourhood
+      // search: most of its pieces fail anyway, and the extra solves spent its budget before the
+      // piece that rescued a failed cold solve (Panda nc = 4 cold sequence: 495 -> 485 of 500).
+      if (w.psearch || (analytic && (at_floor || gmax > kAngleFloorFactor * gtol))) break;
+      at_floor = analytic;
+      if (!analytic) {
+        analytic = true;
+        st.polish_max_solves = std::max(st.polish_max_solves, out.solves + settings.polish_max_solves / 2);
+      }
+      w.ptheta = w.ptheta0;
+      w.px_prev = w.px_save;
+      evaluated = false;
+    }
   }
   return out;
 }

@@ -143,7 +143,9 @@ struct Settings {
   // sensitivity, back-substituted on its own factor: no re-solve per sliding contact) instead of
   // forward differences (one re-solve per sliding contact, accurate to ~1e-2). Off by default
   // (session 8): with it the Franka sanding pad over the CAN path sticks (path 13.6 cm off, slide
-  // fraction 0), a case not understood yet; see docs/qpcc.md, "Angle Hessian".
+  // fraction 0), a case not understood yet; see docs/qpcc.md, "Angle Hessian". Off, a polish
+  // attempt still switches to it (with half its solve budget again) when a finite-difference step
+  // finds no decrease: near the optimum at tight tolerances those steps stall.
   bool polish_analytic_hessian = false;
   // Neighbourhood search after a solve: from the solution found, polish every piece that differs
   // in one contact's mode (sliding tried from several directions) and move to the best; repeat
