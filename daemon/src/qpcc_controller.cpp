@@ -94,9 +94,17 @@ std::unique_ptr<QpccController> QpccController::from_config(const DaemonConfig& 
   const YAML::Node& c = cfg.controller;
   for (const auto& kv : c) {
     const auto k = kv.first.as<std::string>();
-    if (k != "type" && k != "file" && k != "kp" && k != "kd" && k != "solver")
+    if (k != "type" && k != "file" && k != "kp" && k != "kd" && k != "solver" && k != "not_converged")
       throw ConfigError(file, "controller." + k,
-                        "unknown key for controller type qpcc (allowed: type, file, kp, kd, solver)");
+                        "unknown key for controller type qpcc (allowed: type, file, kp, kd, solver, "
+                        "not_converged)");
+  }
+  bool hold_not_converged = false;
+  if (const YAML::Node nc = c["not_converged"]; nc.IsDefined()) {
+    const std::string v = nc.IsScalar() ? nc.as<std::string>() : "";
+    if (v != "use" && v != "hold")
+      throw ConfigError(file, "controller.not_converged", "expected use or hold");
+    hold_not_converged = v == "hold";
   }
   if (!c["file"].IsDefined() || !c["file"].IsScalar())
     throw ConfigError(file, "controller.file", "missing: the controller YAML (tasks, solver, model)");
@@ -135,16 +143,18 @@ std::unique_ptr<QpccController> QpccController::from_config(const DaemonConfig& 
   const std::size_t n = cfg.motors.size();
   auto kp = gain_list(c, "kp", n, file);
   auto kd = gain_list(c, "kd", n, file);
-  return std::make_unique<QpccController>(std::move(ctrl), std::move(map), std::move(kp), std::move(kd));
+  return std::make_unique<QpccController>(std::move(ctrl), std::move(map), std::move(kp), std::move(kd),
+                                          hold_not_converged);
 }
 
 QpccController::QpccController(std::unique_ptr<control::Controller> controller,
                                std::vector<int> motor_to_joint, std::vector<double> kp,
-                               std::vector<double> kd)
+                               std::vector<double> kd, bool hold_not_converged)
     : ctrl_(std::move(controller)),
       motor_to_joint_(std::move(motor_to_joint)),
       kp_(std::move(kp)),
       kd_(std::move(kd)),
+      hold_not_converged_(hold_not_converged),
       targets_(ctrl_->make_targets()),
       state_(ctrl_->make_state()),
       cmd_(ctrl_->make_command()),
@@ -372,6 +382,11 @@ bool QpccController::update(const RobotState& s, bool freeze_targets, std::span<
   fill_report();
   if (!cmd_.ok()) {
     ++failures_;
+    return false;
+  }
+  if (hold_not_converged_ && cmd_.diagnostics.status == control::StepStatus::kNotConverged) {
+    ++failures_;
+    ++not_converged_held_;
     return false;
   }
   for (std::size_t i = 0; i < motor_to_joint_.size(); ++i) {

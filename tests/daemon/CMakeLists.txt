@@ -35,6 +35,10 @@ add_test(NAME ciidd_check_names_bad_qpcc_key
          COMMAND ciidd --check --config ${PROJECT_SOURCE_DIR}/configs/daemon/go2_qpcc.yaml --set controller.gain=1)
 set_tests_properties(ciidd_check_names_bad_qpcc_key PROPERTIES
                      PASS_REGULAR_EXPRESSION "go2_qpcc.yaml: controller.gain: unknown key")
+add_test(NAME ciidd_check_names_bad_not_converged
+         COMMAND ciidd --check --config ${PROJECT_SOURCE_DIR}/configs/daemon/go2_qpcc.yaml --set controller.not_converged=skip)
+set_tests_properties(ciidd_check_names_bad_not_converged PROPERTIES
+                     PASS_REGULAR_EXPRESSION "go2_qpcc.yaml: controller.not_converged: expected use or hold")
 add_test(NAME ciidd_check_names_bad_qpcc_gain
          COMMAND ciidd --check --config ${PROJECT_SOURCE_DIR}/configs/daemon/go2_qpcc.yaml --set controller.kp=-1)
 set_tests_properties(ciidd_check_names_bad_qpcc_gain PROPERTIES PASS_REGULAR_EXPRESSION "controller.kp: gains must be")

@@ -401,6 +401,47 @@ TEST(DaemonQpcc, MissingBaseStateIsASolverFailureThatHoldsThenDamps) {
   for (const auto& c : r.core->last_command()) EXPECT_EQ(c.tau, 0.0);  // damping: no feed-forward
 }
 
+// controller.not_converged: with every solve stopped at its limit (one ALM iteration, no polish),
+// `use` (the default) sends the iterate's torques and stays active; `hold` sends none: the filter
+// holds the last safe command and the fault monitor damps after solver_failure_ticks of them.
+TEST(DaemonQpcc, NotConvergedSolvesAreUsedOrHeldAsConfigured) {
+  const std::vector<std::string> limited = {"controller.solver.max_iter=1", "controller.solver.polish=false"};
+  {
+    Rig r(limited);
+    ASSERT_NO_FATAL_FAILURE(r.activate());
+    for (int k = 0; k < 30; ++k) {
+      ASSERT_NO_FATAL_FAILURE(r.sim_step());
+      r.tick();
+      ASSERT_EQ(r.core->mode(), Mode::kActive) << k;
+    }
+    EXPECT_EQ(r.ctrl->last_command().diagnostics.status, control::StepStatus::kNotConverged);
+    EXPECT_EQ(r.ctrl->failures(), 0u);
+    EXPECT_EQ(r.ctrl->not_converged_held(), 0u);
+    // The iterate's torques went out: the motors' feed-forward is the controller's.
+    const control::Command& cmd = r.ctrl->last_command();
+    double sent = 0;
+    for (const auto& c : r.core->last_command()) sent = std::max(sent, std::abs(c.tau));
+    EXPECT_GT(sent, 0.1);
+    EXPECT_GT(cmd.tau.cwiseAbs().maxCoeff(), 0.1);
+  }
+  std::vector<std::string> held = limited;
+  held.push_back("controller.not_converged=hold");
+  Rig r(held);
+  ASSERT_NO_FATAL_FAILURE(r.activate());
+  const auto n = r.cfg.safety.thresholds.solver_failure_ticks;
+  int first_damping = -1;
+  for (int k = 0; k < static_cast<int>(n) + 5; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+    if (first_damping < 0 && r.core->mode() == Mode::kDamping) first_damping = k;
+  }
+  EXPECT_GE(first_damping, 0) << "held solves count as failures";
+  EXPECT_LE(first_damping, static_cast<int>(n) + 1);
+  EXPECT_GE(r.ctrl->not_converged_held(), n);
+  EXPECT_EQ(r.ctrl->failures(), r.ctrl->not_converged_held());
+  for (const auto& c : r.core->last_command()) EXPECT_EQ(c.tau, 0.0);  // damping: no feed-forward
+}
+
 // Every command the filter let out is within the motor's limits and finite; the simulator too.
 void expect_sane(const Rig& r, int k) {
   for (std::size_t i = 0; i < r.cfg.motors.size(); ++i) {

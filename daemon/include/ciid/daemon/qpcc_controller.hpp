@@ -9,6 +9,11 @@
 // the tasks they name from the next update() on (freshest sample wins; a sample naming an unknown
 // task, a kind that is not the task's, gains_override, or non-finite values is dropped whole and
 // counted). Hold freezes them: targets that arrive in hold are discarded.
+// `not_converged: use | hold` (default use): what a step whose solve stopped at its iteration or
+// time limit sends. use: its torques (the solver's last iterate, within the torque box and the
+// cones, finite). hold: none; the tick counts as a failed solve, so the command filter holds the
+// last safe command and the fault monitor goes to damping after safety.thresholds.solver_failure_ticks
+// such ticks in a row.
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
@@ -26,7 +31,7 @@ class QpccController final : public Controller {
   // Configure time. Throws ConfigError naming the daemon file or the controller file and the key.
   static std::unique_ptr<QpccController> from_config(const DaemonConfig& cfg);
   QpccController(std::unique_ptr<control::Controller> controller, std::vector<int> motor_to_joint,
-                 std::vector<double> kp, std::vector<double> kd);
+                 std::vector<double> kp, std::vector<double> kd, bool hold_not_converged = false);
 
   void activate(const RobotState& state) noexcept override;
   bool update(const RobotState& state, bool freeze_targets, std::span<JointCommand> out) noexcept override;
@@ -46,6 +51,8 @@ class QpccController final : public Controller {
   // Targets used by the next tick (loop thread only; tests write them between ticks).
   control::Controller::Targets& targets() noexcept { return targets_; }
   std::uint64_t failures() const noexcept { return failures_; }
+  // Steps at the solver's limit whose torques were not sent (not_converged: hold); also in failures().
+  std::uint64_t not_converged_held() const noexcept { return not_converged_held_; }
 
  private:
   void pack(const RobotState& s) noexcept;
@@ -55,11 +62,13 @@ class QpccController final : public Controller {
   std::unique_ptr<control::Controller> ctrl_;
   std::vector<int> motor_to_joint_;  // motor i → actuated joint index in the model
   std::vector<double> kp_, kd_;
+  bool hold_not_converged_ = false;  // not_converged: hold
   control::Controller::Targets targets_;
   control::State state_;
   control::Command cmd_;
   std::vector<double> target_values_;  // flattened base/position targets for the finite check
   std::uint64_t failures_ = 0;
+  std::uint64_t not_converged_held_ = 0;
   control::Controller::Targets pending_;                 // accepted, applied at the next unfrozen update()
   control::Controller::Targets scratch_;                 // a sample being checked
   std::vector<std::uint8_t> pending_set_, scratch_set_;  // per task: named by the sample
