@@ -6,6 +6,7 @@
 // scenario, and these three cold. The polish now goes on with the analytic angle Hessian.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
