@@ -36,6 +36,13 @@ Sequence make_sequence(Eigen::Index na, Eigen::Index nc, Eigen::Index m, int tic
   return s;
 }
 
+bool g_polish = true;  // the polish (the default) and the cold neighbourhood search, or the ALM alone
+
+double pct(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
 // Cold solves of `count` independent problems (seeds 0..count-1): how many end Solved, and their
 // median time. A controller solves cold on its first tick and after a reset only, but a cold solve
 // that fails leaves the next warm start nothing good to start from.
@@ -52,16 +59,8 @@ void report_cold(const char* name, Eigen::Index nc, bool patch, bool polish, int
     solved += solver.solve() == Status::Solved;
     t.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
   }
-  std::sort(t.begin(), t.end());
-  std::printf("%-22s cold solved %3d/%d  time us: median %8.1f max %8.1f\n", name, solved, count,
-              t[t.size() / 2], t.back());
-}
-
-bool g_polish = true;  // the polish (the default) and the cold neighbourhood search, or the ALM alone
-
-double pct(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+  std::printf("%-22s cold solved %3d/%d  time us: median %8.1f max %8.1f\n", name, solved, count, pct(t, 0.5),
+              *std::max_element(t.begin(), t.end()));
 }
 
 void report(const char* name, Eigen::Index na, Eigen::Index nc, Eigen::Index m, bool warm, int ticks = 500,

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "ciid/qpcc/qpcc.hpp"
+#include "ciid/qpcc/settings_yaml.hpp"
 
 namespace {
 
@@ -33,8 +34,12 @@ Eigen::VectorXd vector(const json& j) {
   return v;
 }
 
+std::string data_path(const std::string& name) {
+  return std::string(CIID_SOURCE_DIR) + "/tests/solver/qpcc/data/" + name;
+}
+
 Problem load(const std::string& name) {
-  const std::string path = std::string(CIID_SOURCE_DIR) + "/tests/solver/qpcc/data/" + name;
+  const std::string path = data_path(name);
   std::ifstream in(path);
   EXPECT_TRUE(in) << path;
   const json j = json::parse(in);
@@ -56,10 +61,11 @@ Problem load(const std::string& name) {
   return p;
 }
 
+// The settings file beside the problems, read as `ciid solve --settings` reads it.
 Settings scenario_settings() {
+  const std::string path = data_path("go2_pushed_settings.yaml");
   Settings s;
-  s.max_iter = 2000;
-  s.eps_abs = s.eps_rel = 1e-10;
+  apply_settings_yaml(YAML::LoadFile(path), s, path, "");
   return s;
 }
 
