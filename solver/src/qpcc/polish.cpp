@@ -40,6 +40,8 @@ constexpr double kAngleStep = 1e-5;  // finite-difference step of the angle Hess
 // An angle gradient this many times its tolerance is stationary once no Newton step decreases the
 // objective: the envelope gradient is good to ~1e-7 relative only (the multiplier iteration).
 constexpr double kAngleFloorFactor = 10;
+constexpr double kObjectiveRounding = 1e-14;  // relative rounding of the objective's value
+constexpr double kObjectiveNoise = 1e-12;     // relative noise of a piece's objective (its solve)
 
 template <class V>
 double inf_norm(const Eigen::MatrixBase<V>& v) {
@@ -965,18 +967,51 @@ bool angle_hessian(const Problem& p, const Settings& st, Workspace& w, const Tol
   return ok;
 }
 
-// Newton step on the sliding angles from the current solution (w.px, w.nu, w.pgrad), with the
-// analytic Hessian (finite differences when it fails) and a backtracking line search on the objective. Leaves
-// the accepted point evaluated. False when no decrease could be found or the solve budget ran out.
-bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol, int& solves,
-                       bool analytic) {
+// With one sliding angle the differences cost one re-solve, which the kept Hessian's extra steps
+// use up (franka_sanding, quantized readings: 1.3 angle steps a tick instead of 1), and its
+// outcomes got worse there (13 of 60 variations within bounds instead of 29).
+constexpr int kReuseMinAngles = 2;
+
+int count_angles(const Problem& p, const Workspace& w) noexcept {
+  int n = 0;
+  for (Index j = 0; j < w.dims.nc; ++j) n += has_angle(p, w, j) ? 1 : 0;
+  return n;
+}
+
+bool kept_hessian_matches(const Workspace& w) noexcept {
+  return w.pH_keep_valid && w.pH_keep_modes == w.pmodes && w.pH_keep_corner == w.pcorner &&
+         w.pH_keep_act == w.pact;
+}
+
+// BFGS update of the kept Hessian with the last step (from w.ptheta0 to w.ptheta, the gradient
+// from w.pgrad0 to w.pgrad). False when the step shows no positive curvature along it.
+bool secant_update(Workspace& w) noexcept {
+  w.pqs = w.ptheta - w.ptheta0;
+  w.pqy = w.pgrad - w.pgrad0;
+  const double sy = w.pqs.dot(w.pqy);
+  w.pqhs.noalias() = w.pH_keep * w.pqs;
+  const double shs = w.pqs.dot(w.pqhs);
+  if (!(sy > 1e-12 * w.pqs.norm() * w.pqy.norm()) || !(shs > 0)) return false;
+  // Element by element: an outer product of expressions could evaluate them into temporaries.
   const Index nc = w.dims.nc;
-  w.px_save = w.px;
-  w.pgrad0 = w.pgrad;
-  w.ptheta0 = w.ptheta;
-  const double v0 = objective_of(w, w.px);
-  // Hessian over the sliding contacts (the others get an identity row).
-  if (!angle_hessian(p, st, w, tol, solves, analytic)) return false;
+  for (Index b = 0; b < nc; ++b)
+    for (Index a = 0; a < nc; ++a) w.pH_keep(a, b) += w.pqy[a] * w.pqy[b] / sy - w.pqhs[a] * w.pqhs[b] / shs;
+  return true;
+}
+
+void keep_hessian(Workspace& w) noexcept {
+  w.pH_keep = w.pH;
+  w.pH_keep_modes = w.pmodes;
+  w.pH_keep_corner = w.pcorner;
+  w.pH_keep_act = w.pact;
+  w.pH_keep_valid = true;
+}
+
+// The Newton step on the angles from the base point (w.ptheta0, w.pgrad0, objective v0) with the
+// Hessian in w.pH, and its backtracking line search. True with the accepted point evaluated.
+bool newton_search(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol, int& solves,
+                   double v0, int tries, bool check_flat) {
+  const Index nc = w.dims.nc;
   // Newton when the Hessian is positive definite; otherwise (V is concave in some angle, common
   // on the cone's boundary) the steepest descent, scaled to the longest step allowed: a Newton step
   // shifted into definiteness would crawl (0.02 rad per solve) across a concave stretch.
@@ -1000,15 +1035,64 @@ bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const
   const double longest = inf_norm(w.pgrad);
   if (longest > 0.5) w.pgrad *= 0.5 / longest;  // a quarter turn at most per step
   const double slope = w.pgrad0.dot(w.pgrad);
+  // Newton's predicted decrease −slope/2 within the objective's noise (the pieces' solves are
+  // good to ~1e-8, measured: a predicted 2e-14 relative decrease the line search could not show):
+  // the point is stationary to working precision (the caller decides, by the gradient).
+  w.pflat = check_flat && -0.5 * slope <= kObjectiveNoise * (1 + std::abs(v0));
+  if (w.pflat) return false;
   double t = 1;
-  for (int ls = 0; ls < 8; ++ls, t *= 0.5) {
+  for (int ls = 0; ls < tries; ++ls, t *= 0.5) {
     if (solves >= st.polish_max_solves) return false;
     w.ptheta = w.ptheta0 + t * w.pgrad;
     w.px_prev = w.px_save;
     if (!evaluate(p, w, tol, solves)) return false;
-    if (objective_of(w, w.px) <= v0 + 1e-4 * t * slope + 1e-14 * (1 + std::abs(v0))) return true;
+    if (objective_of(w, w.px) <= v0 + 1e-4 * t * slope + kObjectiveRounding * (1 + std::abs(v0))) return true;
   }
   return false;
+}
+
+// Newton step on the sliding angles from the current solution (w.px, w.nu, w.pgrad), with the
+// analytic Hessian (finite differences when it fails) or the finite differences, and a
+// backtracking line search on the objective. Leaves the accepted point evaluated. False when no
+// decrease could be found or the solve budget ran out.
+bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol, int& solves,
+                       bool analytic, bool near_floor) {
+  // The kept finite-difference Hessian of this piece (polish_reuse_hessian): on the call's first
+  // step as it is, on the next ones updated with the step just taken from it.
+  bool reuse = st.polish_reuse_hessian && w.pH_warm && !analytic && !w.psearch &&
+               w.pH_steps < st.polish_reuse_hessian_steps && count_angles(p, w) >= kReuseMinAngles &&
+               kept_hessian_matches(w) && (w.pH_steps == 0 || (w.pH_quasi && secant_update(w)));
+  w.pH_quasi = false;
+  w.px_save = w.px;
+  w.pgrad0 = w.pgrad;
+  w.ptheta0 = w.ptheta;
+  const double v0 = objective_of(w, w.px);
+  if (reuse) {
+    ++w.pH_steps;
+    w.pH = w.pH_keep;
+    // A kept Hessian whose full step does not decrease the objective is no longer this point's:
+    // no backtracking on it.
+    if (newton_search(p, st, w, tol, solves, v0, 1, true)) {
+      w.pH_quasi = true;
+      return true;
+    }
+    // Flat near the gradient's precision floor: the polish accepts the base point (w.pflat).
+    if (w.pflat && near_floor) return false;
+    w.pflat = false;
+    // No decrease with it: this point's own Hessian, from the base point evaluated again.
+    w.pH_keep_valid = false;
+    if (solves >= st.polish_max_solves) return false;
+    w.ptheta = w.ptheta0;
+    w.px_prev = w.px_save;
+    if (!evaluate(p, w, tol, solves)) return false;
+    angle_gradients(p, w);
+    w.px_save = w.px;
+    w.pgrad0 = w.pgrad;
+  }
+  // Hessian over the sliding contacts (the others get an identity row).
+  if (!angle_hessian(p, st, w, tol, solves, analytic)) return false;
+  if (!analytic) keep_hessian(w);
+  return newton_search(p, st, w, tol, solves, v0, 8, false);
 }
 
 enum class TieStep { Converged, Stepped, Failed };
@@ -1215,6 +1299,8 @@ PolishOutcome polish(const Problem& p, const Settings& settings, Workspace& w) n
   // The angle steps' Hessian: analytic per the setting, and from the first failed step on.
   bool analytic = st.polish_analytic_hessian;
   bool at_floor = false;  // an analytic step found no decrease: accept kAngleFloorFactor x gtol
+  w.pH_steps = 0;
+  w.pH_quasi = false;
   int early_sticks = static_cast<int>(w.dims.nc);
   while (out.solves < st.polish_max_solves) {
     if (!evaluated) {
@@ -1271,7 +1357,20 @@ PolishOutcome polish(const Problem& p, const Settings& settings, Workspace& w) n
       out.success = true;
       return out;
     }
-    if (!angle_newton_step(p, st, w, tol, out.solves, analytic)) {
+    w.pflat = false;
+    if (!angle_newton_step(p, st, w, tol, out.solves, analytic, gmax <= kAngleFloorFactor * gtol)) {
+      if (w.pflat && !at_floor) {
+        // Near the gradient's precision floor the kept Hessian's step promises less than the
+        // objective's noise: accept the base point (evaluated again: the step moved w.px).
+        // Without this, a fresh Hessian's line search backtracked 8 times and the fallbacks ran
+        // on (4 feet nc = 16: ticks of 25-40 solves at 1.5 x the tolerance). Not for a fresh
+        // Hessian's step: there the polish goes on as before (the sanding's outcomes changed).
+        at_floor = true;
+        w.ptheta = w.ptheta0;
+        w.px_prev = w.px_save;
+        evaluated = false;
+        continue;
+      }
       // The finite differences are good to ~1e-2 only: near the optimum, at tight tolerances, their
       // step can stop decreasing the objective while the gradient is still above tolerance (Go2
       // pushed sideways, two or three feet sliding, eps 1e-10: 48 ticks ran the augmented

@@ -29,6 +29,7 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
                                          {"max_inner_iter", &s.max_inner_iter},
                                          {"polish_stable_iter", &s.polish_stable_iter},
                                          {"polish_max_solves", &s.polish_max_solves},
+                                         {"polish_reuse_hessian_steps", &s.polish_reuse_hessian_steps},
                                          {"explore_directions", &s.explore_directions},
                                          {"explore_pairs_max_contacts", &s.explore_pairs_max_contacts},
                                          {"explore_max_solves", &s.explore_max_solves}};
@@ -37,6 +38,7 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
                                            {"polish_try_stick", &s.polish_try_stick},
                                            {"polish_try_slide", &s.polish_try_slide},
                                            {"polish_analytic_hessian", &s.polish_analytic_hessian},
+                                           {"polish_reuse_hessian", &s.polish_reuse_hessian},
                                            {"explore_cold", &s.explore_cold},
                                            {"explore_warm", &s.explore_warm}};
   for (const auto& kv : map) {
@@ -69,6 +71,7 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
   if (!(s.mode_penalty_ratio >= 1)) bad("mode_penalty_ratio", "must be >= 1");
   if (s.polish_stable_iter <= 0) bad("polish_stable_iter", "must be > 0");
   if (s.polish_max_solves <= 0) bad("polish_max_solves", "must be > 0");
+  if (s.polish_reuse_hessian_steps < 0) bad("polish_reuse_hessian_steps", "must be >= 0");
   if (!(s.polish_slide_threshold >= 0)) bad("polish_slide_threshold", "must be >= 0");
   if (s.explore_directions <= 0) bad("explore_directions", "must be > 0");
   if (s.explore_pairs_max_contacts < 0) bad("explore_pairs_max_contacts", "must be >= 0");

@@ -117,6 +117,12 @@ void init(const Problem& problem, Workspace& w, Results& r) {
   w.ptied = w.btied = -1;
   w.ptied_sign = w.btied_sign = 0;
   w.pH.setZero(d.nc, d.nc);
+  w.pH_keep.setZero(d.nc, d.nc);
+  w.pH_keep_modes.assign(static_cast<std::size_t>(d.nc), Mode::Break);
+  w.pH_keep_corner.assign(static_cast<std::size_t>(d.nc), 0);
+  w.pH_keep_act.assign(static_cast<std::size_t>(d.na), 0);
+  for (Eigen::VectorXd* v : {&w.pqs, &w.pqy, &w.pqhs}) v->setZero(d.nc);
+  w.pH_keep_valid = false;
   w.pfact_nz = w.pfact_ng = -1;
   for (Eigen::MatrixXd* m : {&w.psz, &w.psz_prev, &w.psb}) m->setZero(n, d.nc);
   for (Eigen::MatrixXd* m : {&w.psy, &w.psc, &w.psr}) m->setZero(nrow, d.nc);

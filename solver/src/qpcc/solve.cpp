@@ -140,7 +140,13 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   double primal = 0, dual = 0;
   int total = 0, outer = 0;
   const bool warm_entry = st.warm_start && w.warm_valid;
-  if (!warm_entry) w.plm = 0;  // a cold solve does not depend on the previous ones
+  if (!warm_entry) {  // a cold solve does not depend on the previous ones
+    w.plm = 0;
+    w.pH_keep_valid = false;
+  }
+  // Nor does it use angle Hessians kept between its own polish attempts: its pieces change from
+  // one attempt to the next (the bench's cold solves at 8 contacts did worse with them).
+  w.pH_warm = warm_entry;
   const auto finish = [&](Status status, bool polished) {
     if (!polished) {
       // Multipliers consistent with the returned copies (the ones the KKT residuals refer to).

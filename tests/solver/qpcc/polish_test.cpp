@@ -5,9 +5,11 @@
 // Newton's shift carried between warm solves only.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "ciid/qpcc/qpcc.hpp"
@@ -224,6 +226,7 @@ TEST(QpccPolish, AnalyticHessianReachesTheSameOptimaInFewerSolves) {
     Solver s(base.dims());
     s.problem = base;
     s.settings.polish_analytic_hessian = analytic != 0;
+    s.settings.polish_reuse_hessian = false;  // against the plain differences
     for (int k = 0; k < 100; ++k) {
       s.problem.b = base.b * (1 + 0.02 * std::sin(0.01 * k));
       s.problem.g = base.g;
@@ -237,4 +240,79 @@ TEST(QpccPolish, AnalyticHessianReachesTheSameOptimaInFewerSolves) {
     EXPECT_NEAR(objective[1][k], objective[0][k], 1e-6 * (1 + std::abs(objective[0][k]))) << "tick " << k;
   std::printf("polish solves over 100 warm ticks: differences %ld, analytic %ld\n", solves[0], solves[1]);
   EXPECT_LT(solves[1], solves[0]);
+}
+
+namespace {
+
+// The bench's warm sequence of a problem (targets and drift varying slowly), solved with the kept
+// angle Hessian on and off: per tick its status, objective and polish solves.
+struct SequenceRun {
+  std::vector<Status> status;
+  std::vector<double> objective;
+  long solves = 0;
+  int sliding_ticks = 0;  // ticks ending with a sliding contact
+};
+
+SequenceRun run_sequence(const Problem& base, bool reuse, int ticks) {
+  Solver s(base.dims());
+  s.problem = base;
+  s.settings.polish_reuse_hessian = reuse;
+  SequenceRun r;
+  for (int k = 0; k < ticks; ++k) {
+    s.problem.b = base.b * (1 + 0.02 * std::sin(0.01 * k));
+    s.problem.g = base.g;
+    s.problem.g.array() += 0.005 * std::sin(0.02 * k);
+    r.status.push_back(s.solve());
+    r.objective.push_back(s.results.objective);
+    r.solves += s.results.polish_solves;
+    r.sliding_ticks += std::count(s.results.modes.begin(), s.results.modes.end(), Mode::Slide) > 0 ? 1 : 0;
+  }
+  return r;
+}
+
+}  // namespace
+
+// Warm ticks with several contacts sliding start their angle Newton from the kept Hessian of the
+// same piece instead of one re-solve per sliding contact: the same optima (to the polish's
+// tolerance) in far fewer solves. On 4 rigid feet with 16 points (three sliding) a tick took five
+// solves, one evaluation, three differences and the line search.
+TEST(QpccPolish, KeptHessianReachesTheSameOptimaInFewerSolves) {
+  for (const Index nc : {8, 16}) {
+    std::mt19937 rng(1234);
+    const Problem base = ciid::qpcc::test::patch_problem(rng, nc);
+    const SequenceRun off = run_sequence(base, false, 200), on = run_sequence(base, true, 200);
+    int solved = 0;
+    for (std::size_t k = 0; k < off.status.size(); ++k) {
+      ASSERT_EQ(on.status[k], off.status[k]) << "nc " << nc << " tick " << k;
+      if (off.status[k] != Status::Solved) continue;
+      ++solved;
+      EXPECT_NEAR(on.objective[k], off.objective[k], 1e-9 * (1 + std::abs(off.objective[k])))
+          << "nc " << nc << " tick " << k;
+    }
+    EXPECT_GE(solved, 190) << "nc " << nc;
+    std::printf("4 feet nc = %d: polish solves over 200 warm ticks: fresh Hessian %ld, kept %ld\n",
+                static_cast<int>(nc), off.solves, on.solves);
+    if (nc == 16)
+      EXPECT_LT(static_cast<double>(on.solves), 0.7 * static_cast<double>(off.solves));
+    else
+      EXPECT_LE(on.solves, off.solves);
+  }
+}
+
+// With one sliding angle the differences cost one re-solve, no more than the kept Hessian would
+// save: such ticks are solved exactly as without it (the Panda pad slides on one point).
+TEST(QpccPolish, OneSlidingAngleIgnoresTheKeptHessian) {
+  // (seed, contacts) whose sequences slide one contact on most ticks, never two.
+  const std::pair<unsigned, Index> cases[] = {{2, 1}, {3, 1}, {4, 1}, {1, 2}, {3, 2}};
+  for (const auto& [seed, nc] : cases) {
+    std::mt19937 rng(seed);
+    const Problem base = ciid::qpcc::test::random_problem(rng, 7, nc, 6, true);
+    const SequenceRun off = run_sequence(base, false, 300), on = run_sequence(base, true, 300);
+    EXPECT_GT(off.sliding_ticks, 100) << "seed " << seed << ": the case needs a sliding contact";
+    EXPECT_EQ(on.solves, off.solves) << "seed " << seed;
+    for (std::size_t k = 0; k < off.status.size(); ++k) {
+      ASSERT_EQ(on.status[k], off.status[k]) << "seed " << seed << " tick " << k;
+      EXPECT_EQ(on.objective[k], off.objective[k]) << "seed " << seed << " tick " << k;
+    }
+  }
 }

@@ -487,6 +487,38 @@ void no_allocation_across_10000_solves(bool polish) {
 TEST(QpccSolve, NoAllocationAcross10000Solves) { no_allocation_across_10000_solves(false); }
 TEST(QpccSolve, NoAllocationAcross10000PolishedSolves) { no_allocation_across_10000_solves(true); }
 
+// The kept angle Hessian and its secant updates (polish_reuse_hessian) run on warm ticks with
+// several contacts sliding: 4 rigid feet with 16 points, three of them sliding.
+TEST(QpccSolve, NoAllocationWithTheKeptAngleHessian) {
+  std::mt19937 rng(1234);
+  const Problem base = test::patch_problem(rng, 16);
+  long solves[2] = {0, 0};
+  for (const bool reuse : {false, true}) {
+    Solver solver(base.dims());
+    solver.problem = base;
+    solver.settings.polish_reuse_hessian = reuse;
+    const auto tick = [&](int k) {
+      solver.problem.b = base.b * (1 + 0.02 * std::sin(0.01 * k));
+      solver.problem.g = base.g;
+      solver.problem.g.array() += 0.005 * std::sin(0.02 * k);
+      return solver.solve() == Status::Solved;
+    };
+    for (int k = 0; k < 5; ++k) tick(k);  // the cold start
+    ciid::test::AllocationScope scope;
+    Eigen::internal::set_is_malloc_allowed(false);
+    int solved = 0;
+    for (int k = 5; k < 2005; ++k) {
+      solved += tick(k);
+      solves[reuse] += solver.results.polish_solves;
+    }
+    Eigen::internal::set_is_malloc_allowed(true);
+    EXPECT_EQ(scope.count(), 0u) << "reuse " << reuse;
+    EXPECT_GE(solved, 1990) << "reuse " << reuse;
+  }
+  // The kept Hessian's path did run: far fewer solves than with the differences every step.
+  EXPECT_LT(static_cast<double>(solves[1]), 0.7 * static_cast<double>(solves[0]));
+}
+
 // Polish on: the same sequence as above, warm, reaches the same optima as the ALM alone (where
 // both solve), needs no ALM iteration on most ticks, and every result is NCP-feasible.
 TEST(QpccSolve, PolishedWarmStartMatchesTheAlmAndSkipsItsIterations) {

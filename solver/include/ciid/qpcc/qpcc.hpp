@@ -147,6 +147,14 @@ struct Settings {
   // attempt still switches to it (with half its solve budget again) when a finite-difference step
   // finds no decrease: near the optimum at tight tolerances those steps stall.
   bool polish_analytic_hessian = false;
+  // The first finite-difference angle step of a polish starts from the Hessian of the last one
+  // computed, when it belongs to the same piece (modes, held corners, actuator bounds): on a warm
+  // tick the piece and its curvature barely change, and the differences cost one re-solve per
+  // sliding contact (4 feet nc = 16: three of the five solves of a tick). Further steps of the
+  // same call update it with the secant (BFGS) of the step just taken. When a step from it finds
+  // no decrease, the Hessian is computed afresh at the point and the step retried.
+  bool polish_reuse_hessian = true;
+  int polish_reuse_hessian_steps = 4;  // steps per polish call from the kept Hessian, at most
   // Neighbourhood search after a solve: from the solution found, polish every piece that differs
   // in one contact's mode (sliding tried from several directions) and move to the best; repeat
   // while it improves. It finds the global optimum far more often (the problem is nonconvex) at
@@ -221,6 +229,18 @@ struct Workspace {
   Eigen::VectorXd px, px_prev, px_save, prhs, pres, ps;  // n, n, n, n, na + 5nc, 3nc
   Eigen::VectorXd pgrad, pgrad0, ptheta0;                // nc
   Eigen::MatrixXd pH;                                    // nc × nc: Hessian of V(θ) over the sliding angles
+  // The last finite-difference Hessian and the piece it was computed on (polish_reuse_hessian).
+  Eigen::MatrixXd pH_keep;  // nc × nc
+  std::vector<Mode> pH_keep_modes;
+  std::vector<signed char> pH_keep_corner, pH_keep_act;
+  bool pH_keep_valid = false;
+  bool pH_warm = false;  // this solve started warm: the only ones that keep the Hessian
+  // This polish call: steps taken from the kept Hessian (secant-updated after each), and whether
+  // the last step was one of them (its base still in ptheta0 / pgrad0).
+  int pH_steps = 0;
+  bool pH_quasi = false;
+  bool pflat = false;              // the last angle step predicted a decrease below the objective's rounding
+  Eigen::VectorXd pqs, pqy, pqhs;  // nc: the secant update's step, gradient change, H·step
   // The piece whose factor Kp holds (nz free variables, ng velocity rows in pA, penalties rho_r),
   // left by the last successful solve of a piece's rows; −1 once Kp, pA or rho_r are reused. The
   // analytic angle Hessian back-substitutes on that factor instead of re-solving the piece.
