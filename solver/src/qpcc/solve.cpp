@@ -94,6 +94,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   r.polish_solves = 0;
   r.polished = false;
   r.explored = 0;
+  r.warm_started = false;
   const auto fail = [&](Status s) {
     zero_results(r);
     w.warm_valid = false;
@@ -140,6 +141,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   double primal = 0, dual = 0;
   int total = 0, outer = 0;
   const bool warm_entry = st.warm_start && w.warm_valid;
+  r.warm_started = warm_entry;
   if (!warm_entry) w.plm = 0;  // a cold solve does not depend on the previous ones
   const auto finish = [&](Status status, bool polished) {
     if (!polished) {

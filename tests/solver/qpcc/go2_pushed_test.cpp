@@ -7,59 +7,22 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
-#include <nlohmann/json.hpp>
 #include <string>
 
+#include "ciid/qpcc/problem_json.hpp"
 #include "ciid/qpcc/qpcc.hpp"
 #include "ciid/qpcc/settings_yaml.hpp"
 
 namespace {
 
 using namespace ciid::qpcc;
-using Eigen::Index;
-using nlohmann::json;
-
-Eigen::MatrixXd matrix(const json& j, Index rows, Index cols) {
-  Eigen::MatrixXd m(rows, cols);
-  for (Index r = 0; r < rows; ++r)
-    for (Index c = 0; c < cols; ++c)
-      m(r, c) = j.at(static_cast<std::size_t>(r)).at(static_cast<std::size_t>(c));
-  return m;
-}
-
-Eigen::VectorXd vector(const json& j) {
-  Eigen::VectorXd v(static_cast<Index>(j.size()));
-  for (std::size_t i = 0; i < j.size(); ++i) v[static_cast<Index>(i)] = j[i];
-  return v;
-}
 
 std::string data_path(const std::string& name) {
   return std::string(CIID_SOURCE_DIR) + "/tests/solver/qpcc/data/" + name;
 }
 
-Problem load(const std::string& name) {
-  const std::string path = data_path(name);
-  std::ifstream in(path);
-  EXPECT_TRUE(in) << path;
-  const json j = json::parse(in);
-  const Index na = j.at("na"), nc = j.at("nc"), m = static_cast<Index>(j.at("A").size());
-  Problem p(Dims{na, nc, m});
-  p.A = matrix(j.at("A"), m, na);
-  p.B = matrix(j.at("B"), m, 3 * nc);
-  p.b = vector(j.at("b"));
-  p.C = matrix(j.at("C"), 3 * nc, na);
-  p.D = matrix(j.at("D"), 3 * nc, 3 * nc);
-  p.g = vector(j.at("g"));
-  p.mu = vector(j.at("mu"));
-  p.lambda_a_min = vector(j.at("lambda_a_min"));
-  p.lambda_a_max = vector(j.at("lambda_a_max"));
-  p.Wa = vector(j.at("Wa"));
-  p.lambda_a_ref = vector(j.at("lambda_a_ref"));
-  p.Wc = vector(j.at("Wc"));
-  p.lambda_c_ref = vector(j.at("lambda_c_ref"));
-  return p;
-}
+// As `ciid solve` reads it (the same reader, the same checks).
+Problem load(const std::string& name) { return read_problem_json(data_path(name)); }
 
 // The settings file beside the problems, read as `ciid solve --settings` reads it.
 Settings scenario_settings() {

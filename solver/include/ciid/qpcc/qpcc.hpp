@@ -277,6 +277,7 @@ struct Results {
   int factorizations = 0;
   int polish_solves = 0;            // linear solves spent in polish attempts
   bool polished = false;            // the result came from a successful polish
+  bool warm_started = false;        // started from the previous solve (Settings::warm_start and a usable one)
   int explored = 0;                 // pieces polished by the neighbourhood search
   double xi = 0, eta = 0, rho = 0;  // final penalties
   double solve_time_us = 0;
