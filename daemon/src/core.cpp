@@ -63,6 +63,7 @@ bool DaemonCore::step(std::int64_t now_ns) noexcept {
   controller_ran_ = out.source == CommandSource::kController;
   controller_ok_ = true;
   if (controller_ran_) {
+    controller_.set_tick(ticks_, now_ns);
     controller_ok_ = controller_.update(state_, out.freeze_targets, controller_out_);
     if (!controller_ok_) ++controller_failures_;
   }

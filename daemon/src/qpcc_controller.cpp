@@ -1,10 +1,15 @@
 #include "ciid/daemon/qpcc_controller.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <set>
 
 #include "ciid/common/config_error.hpp"
@@ -87,6 +92,57 @@ std::vector<double> gain_list(const YAML::Node& c, const char* name, std::size_t
     if (!std::isfinite(x) || x < 0) throw ConfigError(file, key, "gains must be finite and >= 0");
   return v;
 }
+// controller.dump_problems: {dir, max_files, ring}. The folder is created (and probed with a
+// file) here, at configure time and by --check: a dump that cannot be written must fail before
+// the robot runs, not be found empty after the failure it was meant to record.
+ProblemDumpSettings dump_settings(const YAML::Node& d, const std::string& file,
+                                  const std::filesystem::path& base) {
+  const std::string key = "controller.dump_problems";
+  if (!d.IsMap()) throw ConfigError(file, key, "expected a mapping {dir: DIR, max_files: N, ring: N}");
+  for (const auto& kv : d) {
+    const auto k = kv.first.as<std::string>();
+    if (k != "dir" && k != "max_files" && k != "ring")
+      throw ConfigError(file, key + "." + k, "unknown key (allowed: dir, max_files, ring)");
+  }
+  ProblemDumpSettings s;
+  const auto count = [&](const char* name, long long lo, long long hi) {
+    const YAML::Node n = d[name];
+    const std::string k = key + "." + name;
+    long long v = 0;
+    try {
+      if (!n.IsScalar()) throw ConfigError(file, k, "expected an integer");
+      v = n.as<long long>();
+    } catch (const YAML::Exception&) {
+      throw ConfigError(file, k, "expected an integer");
+    }
+    if (v < lo || v > hi)
+      throw ConfigError(file, k, "expected " + std::to_string(lo) + " to " + std::to_string(hi));
+    return v;
+  };
+  // max_files bounds the disk used (a Go2 problem is about 18 kB); ring bounds the memory.
+  if (d["max_files"].IsDefined())
+    s.max_files = static_cast<std::uint64_t>(count("max_files", 1, 100'000'000));
+  if (d["ring"].IsDefined()) s.ring = static_cast<std::size_t>(count("ring", 1, 4096));
+  const YAML::Node dir = d["dir"];
+  if (!dir.IsDefined() || !dir.IsScalar() || dir.as<std::string>().empty())
+    throw ConfigError(file, key + ".dir", "missing: the folder the problems are written to");
+  std::filesystem::path p = dir.as<std::string>();
+  if (p.is_relative()) p = base / p;
+  s.dir = p.lexically_normal();
+  const std::string dk = key + ".dir";
+  std::error_code ec;
+  if (std::filesystem::exists(s.dir, ec) && !std::filesystem::is_directory(s.dir, ec))
+    throw ConfigError(file, dk, s.dir.string() + ": not a directory");
+  std::filesystem::create_directories(s.dir, ec);
+  if (ec) throw ConfigError(file, dk, "cannot create " + s.dir.string() + ": " + ec.message());
+  // Permission bits do not tell (root, read-only mounts, ACLs): create a file to know.
+  const std::filesystem::path probe = s.dir / (".ciidd-write-test-" + std::to_string(::getpid()));
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) throw ConfigError(file, dk, s.dir.string() + " is not writable: " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
+  return s;
+}
 }  // namespace
 
 std::unique_ptr<QpccController> QpccController::from_config(const DaemonConfig& cfg) {
@@ -94,10 +150,11 @@ std::unique_ptr<QpccController> QpccController::from_config(const DaemonConfig& 
   const YAML::Node& c = cfg.controller;
   for (const auto& kv : c) {
     const auto k = kv.first.as<std::string>();
-    if (k != "type" && k != "file" && k != "kp" && k != "kd" && k != "solver" && k != "not_converged")
+    if (k != "type" && k != "file" && k != "kp" && k != "kd" && k != "solver" && k != "not_converged" &&
+        k != "dump_problems")
       throw ConfigError(file, "controller." + k,
                         "unknown key for controller type qpcc (allowed: type, file, kp, kd, solver, "
-                        "not_converged)");
+                        "not_converged, dump_problems)");
   }
   bool hold_not_converged = false;
   if (const YAML::Node nc = c["not_converged"]; nc.IsDefined()) {
@@ -106,6 +163,9 @@ std::unique_ptr<QpccController> QpccController::from_config(const DaemonConfig& 
       throw ConfigError(file, "controller.not_converged", "expected use or hold");
     hold_not_converged = v == "hold";
   }
+  std::optional<ProblemDumpSettings> dump;
+  if (const YAML::Node d = c["dump_problems"]; d.IsDefined() && !d.IsNull())
+    dump = dump_settings(d, file, cfg.file.parent_path());
   if (!c["file"].IsDefined() || !c["file"].IsScalar())
     throw ConfigError(file, "controller.file", "missing: the controller YAML (tasks, solver, model)");
   std::filesystem::path path = c["file"].as<std::string>();
@@ -143,13 +203,16 @@ std::unique_ptr<QpccController> QpccController::from_config(const DaemonConfig& 
   const std::size_t n = cfg.motors.size();
   auto kp = gain_list(c, "kp", n, file);
   auto kd = gain_list(c, "kd", n, file);
+  std::unique_ptr<ProblemDump> dumper;
+  if (dump) dumper = std::make_unique<ProblemDump>(std::move(*dump), ctrl->problem().dims());
   return std::make_unique<QpccController>(std::move(ctrl), std::move(map), std::move(kp), std::move(kd),
-                                          hold_not_converged);
+                                          hold_not_converged, std::move(dumper));
 }
 
 QpccController::QpccController(std::unique_ptr<control::Controller> controller,
                                std::vector<int> motor_to_joint, std::vector<double> kp,
-                               std::vector<double> kd, bool hold_not_converged)
+                               std::vector<double> kd, bool hold_not_converged,
+                               std::unique_ptr<ProblemDump> dump)
     : ctrl_(std::move(controller)),
       motor_to_joint_(std::move(motor_to_joint)),
       kp_(std::move(kp)),
@@ -162,7 +225,8 @@ QpccController::QpccController(std::unique_ptr<control::Controller> controller,
       pending_(targets_),
       scratch_(targets_),
       pending_set_(targets_.size(), 0),
-      scratch_set_(targets_.size(), 0) {
+      scratch_set_(targets_.size(), 0),
+      dump_(std::move(dump)) {
   report_.n_tasks = static_cast<std::uint32_t>(std::min(targets_.size(), kMaxTasks));
   for (std::size_t t = 0; t < report_.n_tasks; ++t) report_.task_kind[t] = kind_of(ctrl_->tasks()[t].type);
 }
@@ -380,6 +444,23 @@ bool QpccController::update(const RobotState& s, bool freeze_targets, std::span<
   }
   ctrl_->step(state_, targets_, cmd_);
   fill_report();
+  const control::Diagnostics& d = cmd_.diagnostics;
+  if (dump_ && d.solves > 0 && d.solver_status != qpcc::Status::Solved) {
+    // The problem as the last solve saw it (step() leaves it untouched after solving), with that
+    // solve's own numbers (a second solve, with joint-limit rows, replaces the first).
+    const qpcc::Results& res = ctrl_->results();
+    qpcc::ProblemMeta meta;
+    meta.tick = tick_;
+    meta.time_ns = now_ns_;
+    meta.status = d.solver_status;
+    meta.iterations_inner = res.iterations_inner;
+    meta.primal_residual = res.primal_residual;
+    meta.dual_residual = res.dual_residual;
+    meta.complementarity = res.complementarity;
+    meta.solve_time_us = res.solve_time_us;
+    meta.warm_started = res.warm_started;
+    dump_->offer(ctrl_->problem(), meta);
+  }
   if (!cmd_.ok()) {
     ++failures_;
     return false;

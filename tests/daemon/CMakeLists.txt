@@ -39,6 +39,17 @@ add_test(NAME ciidd_check_names_bad_not_converged
          COMMAND ciidd --check --config ${PROJECT_SOURCE_DIR}/configs/daemon/go2_qpcc.yaml --set controller.not_converged=skip)
 set_tests_properties(ciidd_check_names_bad_not_converged PROPERTIES
                      PASS_REGULAR_EXPRESSION "go2_qpcc.yaml: controller.not_converged: expected use or hold")
+add_test(NAME ciidd_check_names_bad_dump_problems
+         COMMAND ciidd --check --config ${PROJECT_SOURCE_DIR}/configs/daemon/go2_qpcc.yaml
+                 --set controller.dump_problems.max_files=0)
+set_tests_properties(ciidd_check_names_bad_dump_problems PROPERTIES
+                     PASS_REGULAR_EXPRESSION "go2_qpcc.yaml: controller.dump_problems.max_files: expected 1 to")
+# --check creates the folder, or fails naming it (nothing can be created under /proc).
+add_test(NAME ciidd_check_names_unwritable_dump_dir
+         COMMAND ciidd --check --config ${PROJECT_SOURCE_DIR}/configs/daemon/go2_qpcc.yaml
+                 --set controller.dump_problems.dir=/proc/ciid-problems)
+set_tests_properties(ciidd_check_names_unwritable_dump_dir PROPERTIES
+                     PASS_REGULAR_EXPRESSION "go2_qpcc.yaml: controller.dump_problems.dir: cannot create /proc/ciid-problems")
 add_test(NAME ciidd_check_names_bad_qpcc_gain
          COMMAND ciidd --check --config ${PROJECT_SOURCE_DIR}/configs/daemon/go2_qpcc.yaml --set controller.kp=-1)
 set_tests_properties(ciidd_check_names_bad_qpcc_gain PROPERTIES PASS_REGULAR_EXPRESSION "controller.kp: gains must be")

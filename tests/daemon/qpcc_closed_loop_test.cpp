@@ -1,19 +1,29 @@
 // controller.type qpcc in the daemon's tick (DaemonCore::step, not the real-time thread), closed
 // over the Go2 of the simulator library in lockstep: sim state → tick → torques → sim step.
-// Standing for 2 s, no allocation in the tick, solver failures reaching the fault monitor, and a
-// lost target stream (safety.target_timeout_ms) held or damped as configured.
+// Standing for 2 s, no allocation in the tick, solver failures reaching the fault monitor, a
+// lost target stream (safety.target_timeout_ms) held or damped as configured, and the problems of
+// unsolved ticks dumped to files (controller.dump_problems).
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <stdlib.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <limits>
+#include <optional>
+#include <stdexcept>
 
 #include "alloc_counter.hpp"
+#include "ciid/common/config_error.hpp"
 #include "ciid/daemon/config.hpp"
 #include "ciid/daemon/core.hpp"
 #include "ciid/daemon/qpcc_controller.hpp"
 #include "ciid/dynamics/algorithms.hpp"
+#include "ciid/qpcc/problem_json.hpp"
 #include "ciid/sim/scene.hpp"
 #include "go2_standing.hpp"
 #include "test_paths.hpp"
@@ -578,6 +588,214 @@ TEST(DaemonQpccTargetLost, DampDampsThenDisablesTheMotors) {
   EXPECT_TRUE(r.core->diagnostics().cause.has(FaultKind::kTargetLost));
   EXPECT_EQ(disabled_at, damping_at + 500) << "damping_time_s = 0.5";
   EXPECT_GT(r.cfg.motors[0].command.damping_kd, 0.0);
+}
+
+// controller.dump_problems ------------------------------------------------------------------------
+
+// A fresh folder under TMPDIR, removed with everything in it.
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "ciid_dump_test_XXXXXX").string();
+    if (mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+    path = tmpl;
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+};
+
+std::vector<std::filesystem::path> entries(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> v;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) v.push_back(e.path());
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+std::vector<std::string> dump_overrides(const std::filesystem::path& dir, int max_files, int ring) {
+  return {"controller.dump_problems.dir=" + dir.string(),
+          "controller.dump_problems.max_files=" + std::to_string(max_files),
+          "controller.dump_problems.ring=" + std::to_string(ring)};
+}
+
+const std::vector<std::string> kOneIteration = {"controller.solver.max_iter=1",
+                                                "controller.solver.polish=false"};
+
+std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+// Every solve stops at max_iter = 1: the first max_files of them are written, in tick order, each
+// a problem `ciid solve` reads with the controller's dims and its meta, and each one the
+// controller's own settings solve cold. The rest are skipped and counted.
+TEST(DaemonQpccDumpProblems, NotConvergedSolvesAreWrittenUpToMaxFiles) {
+  TempDir tmp;
+  const std::filesystem::path dir = tmp.path / "problems";  // not there yet: configure creates it
+  std::uint64_t offered = 0, taken = 0, skipped = 0, dropped = 0;
+  int controller_ticks = 0;
+  qpcc::Dims dims;
+  {
+    Rig r(kOneIteration + dump_overrides(dir, 5, 8));
+    ASSERT_TRUE(std::filesystem::is_directory(dir)) << "created at configure time";
+    ASSERT_NE(r.ctrl->problem_dump(), nullptr);
+    ASSERT_NO_FATAL_FAILURE(r.activate());
+    controller_ticks = 1;  // the activating tick runs the controller too
+    for (int k = 0; k < 30; ++k) {
+      ASSERT_NO_FATAL_FAILURE(r.sim_step());
+      r.tick();
+      ASSERT_EQ(r.core->mode(), Mode::kActive) << k;
+      ASSERT_EQ(r.ctrl->last_command().diagnostics.solver_status, qpcc::Status::MaxIterations) << k;
+      ++controller_ticks;
+    }
+    dims = r.ctrl->controller().problem().dims();
+    const ProblemDump& d = *r.ctrl->problem_dump();
+    offered = d.offered();
+    taken = d.taken();
+    skipped = d.skipped();
+    dropped = d.dropped();
+  }  // the controller goes: its writer writes what is queued, then stops
+  EXPECT_EQ(offered, static_cast<std::uint64_t>(controller_ticks));
+  EXPECT_EQ(taken, 5u);
+  EXPECT_EQ(dropped, 0u) << "a ring of 8 holds 5";
+  EXPECT_EQ(skipped, offered - 5);
+
+  const auto files = entries(dir);
+  ASSERT_EQ(files.size(), 5u) << "exactly max_files, and no temporary left";
+  // The controller's own settings (the shipped config, no overrides), cold as `ciid solve` runs.
+  const auto normal = QpccController::from_config(load_config(test::config_path("daemon/go2_qpcc.yaml")));
+  const qpcc::Settings settings = normal->controller().settings().solver;
+  std::vector<std::uint64_t> ticks;
+  for (const auto& f : files) {
+    SCOPED_TRACE(f.string());
+    std::optional<qpcc::ProblemMeta> meta;
+    const qpcc::Problem p = qpcc::read_problem_json(f.string(), &meta);
+    EXPECT_EQ(p.dims(), dims);
+    ASSERT_TRUE(meta.has_value());
+    EXPECT_EQ(f.filename().string(), "problem-" + std::to_string(meta->tick) + ".json");
+    EXPECT_EQ(meta->time_ns, static_cast<std::int64_t>(meta->tick) * kPeriod) << "the tick's own time";
+    EXPECT_EQ(meta->status, qpcc::Status::MaxIterations);
+    EXPECT_STREQ(qpcc::to_string(meta->status), "max_iterations");
+    EXPECT_EQ(meta->iterations_inner, 1);
+    EXPECT_TRUE(std::isfinite(meta->primal_residual) && meta->primal_residual > 0);
+    EXPECT_GT(meta->solve_time_us, 0.0);
+    ticks.push_back(meta->tick);
+    qpcc::Solver s(p.dims(), settings);
+    s.problem = p;
+    EXPECT_EQ(s.solve(), qpcc::Status::Solved);
+  }
+  std::sort(ticks.begin(), ticks.end());
+  for (std::size_t i = 1; i < ticks.size(); ++i) EXPECT_EQ(ticks[i], ticks[0] + i) << "the first 5, in a row";
+  // The first solve after activation is cold, the ones after it warm (the replay is always cold).
+  std::optional<qpcc::ProblemMeta> first, second;
+  qpcc::read_problem_json((dir / ("problem-" + std::to_string(ticks[0]) + ".json")).string(), &first);
+  qpcc::read_problem_json((dir / ("problem-" + std::to_string(ticks[1]) + ".json")).string(), &second);
+  EXPECT_FALSE(first->warm_started);
+  EXPECT_TRUE(second->warm_started);
+}
+
+TEST(DaemonQpccDumpProblems, SolvedTicksWriteNothing) {
+  TempDir tmp;
+  {
+    Rig r(dump_overrides(tmp.path, 100, 8));
+    ASSERT_NO_FATAL_FAILURE(r.activate());
+    for (int k = 0; k < 30; ++k) {
+      ASSERT_NO_FATAL_FAILURE(r.sim_step());
+      r.tick();
+      ASSERT_EQ(r.ctrl->last_command().diagnostics.solver_status, qpcc::Status::Solved) << k;
+    }
+    EXPECT_EQ(r.ctrl->problem_dump()->offered(), 0u);
+  }
+  EXPECT_TRUE(entries(tmp.path).empty());
+}
+
+// The copy into the ring on every tick (every solve at max_iter; the writer kept ahead so no
+// problem is dropped): still no allocation on the tick's thread. max_iter 20 without the polish
+// never reaches 1e-10 here, and unlike max_iter 1 (damping after ~570 ticks) it keeps the Go2 up.
+TEST(DaemonQpccDumpProblems, TickDoesNotAllocateWhileCopyingEveryProblem) {
+  TempDir tmp;
+  Rig r(std::vector<std::string>{"controller.solver.max_iter=20", "controller.solver.polish=false"} +
+        dump_overrides(tmp.path, 100'000, 64));
+  ASSERT_NO_FATAL_FAILURE(r.activate());
+  for (int k = 0; k < 50; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+  }
+  ProblemDump& d = *r.ctrl->problem_dump();
+  d.wait_until_written();
+  const std::uint64_t taken0 = d.taken();
+  constexpr int kTicks = 2000;
+  std::size_t allocations = 0;
+  for (int k = 0; k < kTicks; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    test::start_counting_allocations();
+    r.tick();
+    allocations += test::stop_counting_allocations();
+    ASSERT_EQ(r.core->mode(), Mode::kActive) << k;
+    if (k % 32 == 31) d.wait_until_written();  // outside the count: keeps the ring of 64 from filling
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(d.taken() - taken0, static_cast<std::uint64_t>(kTicks)) << "every tick copied its problem";
+  EXPECT_EQ(d.dropped(), 0u);
+  EXPECT_EQ(d.skipped(), 0u);
+  d.wait_until_written();
+  EXPECT_EQ(d.written(), d.taken());
+  EXPECT_EQ(d.write_errors(), 0u);
+}
+
+ConfigError config_error(const std::vector<std::string>& overrides,
+                         const std::filesystem::path& file = test::config_path("daemon/go2_qpcc.yaml")) {
+  try {
+    QpccController::from_config(load_config(file, overrides));
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "accepted";
+  return ConfigError("", "", "");
+}
+
+TEST(DaemonQpccDumpProblems, BadSettingsAreRejectedNamingTheKey) {
+  TempDir tmp;
+  const std::string d = "controller.dump_problems.";
+  EXPECT_EQ(config_error({d + "max_files=5"}).key(), "controller.dump_problems.dir");
+  EXPECT_EQ(config_error({"controller.dump_problems=yes"}).key(), "controller.dump_problems");
+  EXPECT_EQ(config_error({d + "dir=" + tmp.path.string(), d + "files=5"}).key(),
+            "controller.dump_problems.files");
+  EXPECT_EQ(config_error({d + "dir=" + tmp.path.string(), d + "max_files=0"}).key(),
+            "controller.dump_problems.max_files");
+  EXPECT_EQ(config_error({d + "dir=" + tmp.path.string(), d + "ring=many"}).key(),
+            "controller.dump_problems.ring");
+  // Not a folder, and a folder that cannot be made (under a regular file).
+  const auto plain = tmp.path / "plain";
+  std::ofstream(plain) << "x";
+  const ConfigError e1 = config_error({d + "dir=" + plain.string()});
+  EXPECT_EQ(e1.key(), "controller.dump_problems.dir");
+  EXPECT_THAT(e1.reason(), testing::HasSubstr("not a directory"));
+  const ConfigError e2 = config_error({d + "dir=" + (plain / "sub").string()});
+  EXPECT_EQ(e2.key(), "controller.dump_problems.dir");
+  EXPECT_THAT(e2.reason(), testing::HasSubstr("cannot create"));
+  EXPECT_THAT(e2.file(), testing::HasSubstr("go2_qpcc.yaml"));
+  // The unknown-key message of the controller lists the option.
+  EXPECT_THAT(config_error({"controller.dump=1"}).reason(), testing::HasSubstr("dump_problems"));
+}
+
+// A relative dir is relative to the daemon config's folder, as controller.file.
+TEST(DaemonQpccDumpProblems, RelativeDirIsRelativeToTheDaemonConfig) {
+  TempDir tmp;
+  std::filesystem::create_directories(tmp.path / "etc");
+  const auto cfg = tmp.path / "etc" / "daemon.yaml";
+  std::filesystem::copy_file(test::config_path("daemon/go2_qpcc.yaml"), cfg);
+  const std::vector<std::string> ov = {
+      "robot.model=" + test::config_path("robots/go2/go2.urdf").string(),
+      "controller.file=" + test::config_path("controllers/go2_standing_daemon.yaml").string(),
+      "controller.dump_problems.dir=problems"};
+  const auto c = QpccController::from_config(load_config(cfg, ov));
+  ASSERT_NE(c->problem_dump(), nullptr);
+  EXPECT_EQ(c->problem_dump()->settings().dir, tmp.path / "etc" / "problems");
+  EXPECT_TRUE(std::filesystem::is_directory(tmp.path / "etc" / "problems"));
+  EXPECT_EQ(c->problem_dump()->settings().max_files, 100u);  // the defaults
+  EXPECT_EQ(c->problem_dump()->settings().ring, 8u);
 }
 
 }  // namespace

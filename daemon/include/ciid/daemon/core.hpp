@@ -74,6 +74,9 @@ class Controller {
   virtual ~Controller() = default;
   // Called on the tick the daemon enters active (real-time safe).
   virtual void activate(const RobotState& state) noexcept = 0;
+  // Real-time safe, called just before update() with the tick's number and time: for what a
+  // controller records of the tick (the qpcc controller names its problem dumps by tick).
+  virtual void set_tick(std::uint64_t /*tick*/, std::int64_t /*now_ns*/) noexcept {}
   // Real-time safe. freeze_targets: hold mode, keep the last accepted target. Returns false on a
   // failed solve (the command filter then holds the last safe command).
   virtual bool update(const RobotState& state, bool freeze_targets, std::span<JointCommand> out) noexcept = 0;

@@ -14,6 +14,8 @@
 // cones, finite). hold: none; the tick counts as a failed solve, so the command filter holds the
 // last safe command and the fault monitor goes to damping after safety.thresholds.solver_failure_ticks
 // such ticks in a row.
+// `dump_problems: {dir: DIR, max_files: 100, ring: 8}` (optional): the problem of every solve that
+// did not end Solved goes to DIR/problem-<tick>.json for `ciid solve` (problem_dump.hpp).
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
@@ -23,6 +25,7 @@
 #include "ciid/control/controller.hpp"
 #include "ciid/daemon/config.hpp"
 #include "ciid/daemon/core.hpp"
+#include "ciid/daemon/problem_dump.hpp"
 
 namespace ciid::daemon {
 
@@ -31,9 +34,14 @@ class QpccController final : public Controller {
   // Configure time. Throws ConfigError naming the daemon file or the controller file and the key.
   static std::unique_ptr<QpccController> from_config(const DaemonConfig& cfg);
   QpccController(std::unique_ptr<control::Controller> controller, std::vector<int> motor_to_joint,
-                 std::vector<double> kp, std::vector<double> kd, bool hold_not_converged = false);
+                 std::vector<double> kp, std::vector<double> kd, bool hold_not_converged = false,
+                 std::unique_ptr<ProblemDump> dump = nullptr);
 
   void activate(const RobotState& state) noexcept override;
+  void set_tick(std::uint64_t tick, std::int64_t now_ns) noexcept override {
+    tick_ = tick;
+    now_ns_ = now_ns;
+  }
   bool update(const RobotState& state, bool freeze_targets, std::span<JointCommand> out) noexcept override;
   std::span<const double> target_values() const noexcept override { return target_values_; }
   void offer_targets(const TargetsInput& in, std::int64_t now_ns) noexcept override;
@@ -53,6 +61,9 @@ class QpccController final : public Controller {
   std::uint64_t failures() const noexcept { return failures_; }
   // Steps at the solver's limit whose torques were not sent (not_converged: hold); also in failures().
   std::uint64_t not_converged_held() const noexcept { return not_converged_held_; }
+  // controller.dump_problems (nullptr when not configured): its counters.
+  const ProblemDump* problem_dump() const noexcept { return dump_.get(); }
+  ProblemDump* problem_dump() noexcept { return dump_.get(); }
 
  private:
   void pack(const RobotState& s) noexcept;
@@ -76,6 +87,9 @@ class QpccController final : public Controller {
   std::int64_t last_target_ns_ = 0;
   std::uint64_t targets_accepted_ = 0, targets_rejected_ = 0;
   ControllerReport report_{};
+  std::uint64_t tick_ = 0;  // of the current update (set_tick), names a dumped problem
+  std::int64_t now_ns_ = 0;
+  std::unique_ptr<ProblemDump> dump_;
 };
 
 // Builds the controller named by cfg.controller.type (joint_hold or qpcc). Configure time.
