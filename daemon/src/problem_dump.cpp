@@ -1,7 +1,10 @@
 #include "ciid/daemon/problem_dump.hpp"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <stdexcept>
@@ -10,8 +13,19 @@
 
 namespace ciid::daemon {
 
+namespace {
+std::string make_run_id() {
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y%m%dT%H%M%SZ", &utc);
+  return std::string(buf) + "-" + std::to_string(::getpid());
+}
+}  // namespace
+
 ProblemDump::ProblemDump(ProblemDumpSettings settings, const qpcc::Dims& dims)
-    : settings_(std::move(settings)), dims_(dims) {
+    : settings_(std::move(settings)), dims_(dims), run_id_(make_run_id()) {
   if (settings_.ring == 0) throw std::invalid_argument("ProblemDump: ring must be >= 1");
   slots_ = std::make_unique<Slot[]>(settings_.ring);
   for (std::size_t i = 0; i < settings_.ring; ++i) slots_[i].problem = qpcc::Problem(dims);
@@ -77,9 +91,13 @@ bool ProblemDump::drain() {
   }
 }
 
+std::filesystem::path ProblemDump::file_for(std::uint64_t tick) const {
+  return settings_.dir / ("problem-" + run_id_ + "-" + std::to_string(tick) + ".json");
+}
+
 void ProblemDump::write(const Slot& s) {
-  const std::string name = "problem-" + std::to_string(s.meta.tick) + ".json";
-  const std::filesystem::path path = settings_.dir / name;
+  const std::filesystem::path path = file_for(s.meta.tick);
+  const std::string name = path.filename().string();
   // Written under a hidden temporary name, then renamed: a reader never sees half a file.
   const std::filesystem::path tmp = settings_.dir / ("." + name + ".tmp");
   std::string error;

@@ -6,6 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <regex>
+
 #include <stdlib.h>
 
 #include <algorithm>
@@ -636,6 +638,7 @@ TEST(DaemonQpccDumpProblems, NotConvergedSolvesAreWrittenUpToMaxFiles) {
   std::uint64_t offered = 0, taken = 0, skipped = 0, dropped = 0;
   int controller_ticks = 0;
   qpcc::Dims dims;
+  std::string run_id;
   {
     Rig r(kOneIteration + dump_overrides(dir, 5, 8));
     ASSERT_TRUE(std::filesystem::is_directory(dir)) << "created at configure time";
@@ -651,6 +654,7 @@ TEST(DaemonQpccDumpProblems, NotConvergedSolvesAreWrittenUpToMaxFiles) {
     }
     dims = r.ctrl->controller().problem().dims();
     const ProblemDump& d = *r.ctrl->problem_dump();
+    run_id = d.run_id();
     offered = d.offered();
     taken = d.taken();
     skipped = d.skipped();
@@ -663,6 +667,11 @@ TEST(DaemonQpccDumpProblems, NotConvergedSolvesAreWrittenUpToMaxFiles) {
 
   const auto files = entries(dir);
   ASSERT_EQ(files.size(), 5u) << "exactly max_files, and no temporary left";
+  // problem-<UTC start time>-<pid>-<tick>.json: a restarted daemon does not overwrite them.
+  EXPECT_TRUE(std::regex_match(run_id, std::regex("[0-9]{8}T[0-9]{6}Z-[0-9]+"))) << run_id;
+  const auto run_file = [&](std::uint64_t tick) {
+    return dir / ("problem-" + run_id + "-" + std::to_string(tick) + ".json");
+  };
   // The controller's own settings (the shipped config, no overrides), cold as `ciid solve` runs.
   const auto normal = QpccController::from_config(load_config(test::config_path("daemon/go2_qpcc.yaml")));
   const qpcc::Settings settings = normal->controller().settings().solver;
@@ -673,7 +682,7 @@ TEST(DaemonQpccDumpProblems, NotConvergedSolvesAreWrittenUpToMaxFiles) {
     const qpcc::Problem p = qpcc::read_problem_json(f.string(), &meta);
     EXPECT_EQ(p.dims(), dims);
     ASSERT_TRUE(meta.has_value());
-    EXPECT_EQ(f.filename().string(), "problem-" + std::to_string(meta->tick) + ".json");
+    EXPECT_EQ(f, run_file(meta->tick)) << "named by run and tick";
     EXPECT_EQ(meta->time_ns, static_cast<std::int64_t>(meta->tick) * kPeriod) << "the tick's own time";
     EXPECT_EQ(meta->status, qpcc::Status::MaxIterations);
     EXPECT_STREQ(qpcc::to_string(meta->status), "max_iterations");
@@ -689,8 +698,8 @@ TEST(DaemonQpccDumpProblems, NotConvergedSolvesAreWrittenUpToMaxFiles) {
   for (std::size_t i = 1; i < ticks.size(); ++i) EXPECT_EQ(ticks[i], ticks[0] + i) << "the first 5, in a row";
   // The first solve after activation is cold, the ones after it warm (the replay is always cold).
   std::optional<qpcc::ProblemMeta> first, second;
-  qpcc::read_problem_json((dir / ("problem-" + std::to_string(ticks[0]) + ".json")).string(), &first);
-  qpcc::read_problem_json((dir / ("problem-" + std::to_string(ticks[1]) + ".json")).string(), &second);
+  qpcc::read_problem_json(run_file(ticks[0]).string(), &first);
+  qpcc::read_problem_json(run_file(ticks[1]).string(), &second);
   EXPECT_FALSE(first->warm_started);
   EXPECT_TRUE(second->warm_started);
 }

@@ -1,6 +1,6 @@
 #pragma once
 // `controller.dump_problems`: the QPCC problems of ticks whose solve did not end Solved, written as
-// `ciid solve` files (DIR/problem-<tick>.json, qpcc::write_problem_json with its "meta") so a user
+// `ciid solve` files (DIR/problem-<run>-<tick>.json, qpcc::write_problem_json with its "meta") so a user
 // can replay them. The tick only copies the problem into a preallocated ring slot: no allocation,
 // no lock, no system call (a file write can take milliseconds). A writer thread drains the ring to
 // files. Single producer (the tick), single consumer (the writer): each slot's state is an atomic,
@@ -45,6 +45,11 @@ class ProblemDump {
   void wait_until_written();
 
   const ProblemDumpSettings& settings() const noexcept { return settings_; }
+  // This run's part of the file names: the start time (UTC) and the process id, so a daemon that
+  // restarts (systemd Restart=on-failure) does not overwrite the files of the run that failed.
+  const std::string& run_id() const noexcept { return run_id_; }
+  // The file a tick's problem goes to: DIR/problem-<run_id>-<tick>.json.
+  std::filesystem::path file_for(std::uint64_t tick) const;
   // Any thread. offered = taken + dropped + skipped; taken = written + write_errors once written.
   std::uint64_t offered() const noexcept { return offered_.load(std::memory_order_relaxed); }
   std::uint64_t taken() const noexcept { return taken_.load(std::memory_order_relaxed); }
@@ -66,6 +71,7 @@ class ProblemDump {
 
   ProblemDumpSettings settings_;
   qpcc::Dims dims_;
+  std::string run_id_;
   std::unique_ptr<Slot[]> slots_;
   std::size_t head_ = 0;  // tick thread: next slot to fill
   std::size_t tail_ = 0;  // writer thread: next slot to write

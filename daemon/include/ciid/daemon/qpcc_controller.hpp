@@ -15,7 +15,7 @@
 // last safe command and the fault monitor goes to damping after safety.thresholds.solver_failure_ticks
 // such ticks in a row.
 // `dump_problems: {dir: DIR, max_files: 100, ring: 8}` (optional): the problem of every solve that
-// did not end Solved goes to DIR/problem-<tick>.json for `ciid solve` (problem_dump.hpp).
+// did not end Solved goes to DIR/problem-<run>-<tick>.json for `ciid solve` (problem_dump.hpp).
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
