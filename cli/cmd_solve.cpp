@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 
 #include "ciid/common/config_error.hpp"
@@ -90,13 +91,20 @@ void add_solve_command(CLI::App& app) {
   cmd->add_option("--settings", *settings, "Solver settings (YAML, keys of ciid::qpcc::Settings)");
   cmd->add_flag("--json", *as_json, "Print the result as JSON");
   cmd->callback([problem, settings, as_json] {
-    const qp::Problem p = qp::read_problem_json(*problem);  // a dump's "meta" is checked, not used
+    std::optional<qp::ProblemMeta> meta;  // a dump's: checked, not used by the solve
+    const qp::Problem p = qp::read_problem_json(*problem, &meta);
     const qp::Settings s = settings->empty() ? qp::Settings{} : read_settings(*settings);
     qp::Workspace w;
     qp::Results r;
     qp::init(p, w, r);
     const qp::Status st = qp::solve(p, s, w, r);
     print(r, *as_json);
+    // A dumped problem: what the daemon's own solve of it did, beside this cold replay's result
+    // (text only: the --json keys are the documented result's).
+    if (meta && !*as_json)
+      std::cout << "recorded: tick " << meta->tick << ", status " << qp::to_string(meta->status)
+                << ", iterations_inner " << meta->iterations_inner << ", "
+                << (meta->warm_started ? "warm-started" : "cold") << " (this replay is cold)\n";
     if (st != qp::Status::Solved) {
       std::cerr << "ciid solve: " << qp::to_string(st) << "\n";
       throw ciid::cli::Exit{1};

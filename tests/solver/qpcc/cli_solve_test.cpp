@@ -457,6 +457,33 @@ TEST_F(CliSolve, NoActuatorsNoTaskRows) {
   EXPECT_NEAR(lc[2], 1, 1e-9);
 }
 
+// A problem the daemon dumped (controller.dump_problems) carries a "meta" object: the text output
+// adds what the daemon's solve did; --json keeps the result's keys only (parse() checks them).
+TEST_F(CliSolve, ADumpedProblemPrintsWhatTheDaemonsSolveDid) {
+  const std::string problem = R"({"na": 0, "nc": 1, "A": [], "B": [], "b": [],
+      "C": [[], [], []], "D": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "g": [0.1, 0, -1], "mu": [0.5],
+      "meta": {"tick": 4711, "time_ns": 4711000000, "status": "max_iterations", "iterations_inner": 2000,
+               "primal_residual": 1e-3, "dual_residual": 2e-3, "complementarity": 1e-4,
+               "solve_time_us": 5000, "warm_started": true}})";
+  const std::string file = write("dump.json", problem);
+  const CliRun text = run("--problem '" + file + "'");
+  ASSERT_EQ(text.code, 0) << text.out << text.err;
+  EXPECT_THAT(text.out, testing::HasSubstr("status: \"solved\""));
+  EXPECT_THAT(text.out, testing::HasSubstr(
+                            "recorded: tick 4711, status max_iterations, iterations_inner 2000, warm-started "
+                            "(this replay is cold)"));
+  const CliRun js = run("--json --problem '" + file + "'");
+  ASSERT_EQ(js.code, 0) << js.err;
+  const json j = json::parse(js.out);
+  EXPECT_FALSE(j.contains("meta"));
+  EXPECT_FALSE(j.contains("recorded"));
+  // Without meta, no such line.
+  const std::string plain = write("plain.json", problem.substr(0, problem.find(",\n      \"meta\"")) + "}");
+  const CliRun bare = run("--problem '" + plain + "'");
+  ASSERT_EQ(bare.code, 0) << bare.out << bare.err;
+  EXPECT_THAT(bare.out, testing::Not(testing::HasSubstr("recorded:")));
+}
+
 TEST_F(CliSolve, NoContactsIsABoxedLeastSquares) {
   // nc = 0: min ½‖λa + b‖² with λa,1 ≤ 0.5, i.e. the clamp of −b = (2, 1) into the box, objective
   // ½ (2 − 0.5)² = 1.125; no contacts, so empty impulses, velocities and modes.
