@@ -2,16 +2,12 @@
 // prints the result. Malformed input: ConfigError naming the file and key (exit 2). A solve that
 // does not reach Status::Solved still prints its result, then exits 1. The file's reader is
 // qpcc::read_problem_json, which also reads the daemon's problem dumps (controller.dump_problems).
-#include <yaml-cpp/yaml.h>
-
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <iostream>
 #include <optional>
 #include <string>
 
-#include "ciid/common/config_error.hpp"
 #include "ciid/qpcc/problem_json.hpp"
 #include "ciid/qpcc/qpcc.hpp"
 #include "ciid/qpcc/settings_yaml.hpp"
@@ -19,24 +15,7 @@
 
 namespace {
 
-using ciid::ConfigError;
 namespace qp = ciid::qpcc;
-
-qp::Settings read_settings(const std::string& path) {
-  qp::Settings s;
-  if (std::filesystem::is_directory(path)) throw ConfigError(path, "", "is a directory, not a settings file");
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(path, "", "cannot open file");
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(path, "", std::string("not valid YAML: ") + e.what());
-  }
-  if (root.IsNull()) return s;
-  qp::apply_settings_yaml(root, s, path, "");
-  return s;
-}
 
 std::string num(double x) {
   if (!std::isfinite(x)) return "null";
@@ -93,7 +72,7 @@ void add_solve_command(CLI::App& app) {
   cmd->callback([problem, settings, as_json] {
     std::optional<qp::ProblemMeta> meta;  // a dump's: checked, not used by the solve
     const qp::Problem p = qp::read_problem_json(*problem, &meta);
-    const qp::Settings s = settings->empty() ? qp::Settings{} : read_settings(*settings);
+    const qp::Settings s = settings->empty() ? qp::Settings{} : qp::read_settings_yaml(*settings);
     qp::Workspace w;
     qp::Results r;
     qp::init(p, w, r);

@@ -1063,6 +1063,7 @@ bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const
                w.pH_steps < st.polish_reuse_hessian_steps && count_angles(p, w) >= kReuseMinAngles &&
                kept_hessian_matches(w) && (w.pH_steps == 0 || (w.pH_quasi && secant_update(w)));
   w.pH_quasi = false;
+  w.pflat = false;
   w.px_save = w.px;
   w.pgrad0 = w.pgrad;
   w.ptheta0 = w.ptheta;
@@ -1078,7 +1079,7 @@ bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const
     }
     // Flat near the gradient's precision floor: the polish accepts the base point (w.pflat).
     if (w.pflat && near_floor) return false;
-    w.pflat = false;
+    w.pflat = false;  // else a fresh Hessian's step, which never reports flat
     // No decrease with it: this point's own Hessian, from the base point evaluated again.
     w.pH_keep_valid = false;
     if (solves >= st.polish_max_solves) return false;
@@ -1357,7 +1358,6 @@ PolishOutcome polish(const Problem& p, const Settings& settings, Workspace& w) n
       out.success = true;
       return out;
     }
-    w.pflat = false;
     if (!angle_newton_step(p, st, w, tol, out.solves, analytic, gmax <= kAngleFloorFactor * gtol)) {
       if (w.pflat && !at_floor) {
         // Near the gradient's precision floor the kept Hessian's step promises less than the

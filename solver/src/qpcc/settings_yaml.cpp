@@ -1,5 +1,6 @@
 #include "ciid/qpcc/settings_yaml.hpp"
 
+#include <filesystem>
 #include <map>
 
 #include "ciid/common/config_error.hpp"
@@ -78,6 +79,22 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
   if (s.explore_max_solves < 0) bad("explore_max_solves", "must be >= 0");
   if ((s.explore_cold || s.explore_warm) && !s.polish)
     bad(s.explore_cold ? "explore_cold" : "explore_warm", "the neighbourhood search needs polish: true");
+}
+
+Settings read_settings_yaml(const std::string& path) {
+  Settings s;
+  if (std::filesystem::is_directory(path)) throw ConfigError(path, "", "is a directory, not a settings file");
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw ConfigError(path, "", "cannot open file");
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(path, "", std::string("not valid YAML: ") + e.what());
+  }
+  if (root.IsNull()) return s;
+  apply_settings_yaml(root, s, path, "");
+  return s;
 }
 
 }  // namespace ciid::qpcc

@@ -24,13 +24,8 @@ std::string data_path(const std::string& name) {
 // As `ciid solve` reads it (the same reader, the same checks).
 Problem load(const std::string& name) { return read_problem_json(data_path(name)); }
 
-// The settings file beside the problems, read as `ciid solve --settings` reads it.
-Settings scenario_settings() {
-  const std::string path = data_path("go2_pushed_settings.yaml");
-  Settings s;
-  apply_settings_yaml(YAML::LoadFile(path), s, path, "");
-  return s;
-}
+// The settings file beside the problems, read by `ciid solve --settings`'s reader.
+Settings scenario_settings() { return read_settings_yaml(data_path("go2_pushed_settings.yaml")); }
 
 const char* const kFiles[] = {"go2_pushed_t0373.json", "go2_pushed_t0375.json", "go2_pushed_t0407.json"};
 

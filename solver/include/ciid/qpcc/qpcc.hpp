@@ -239,7 +239,7 @@ struct Workspace {
   // the last step was one of them (its base still in ptheta0 / pgrad0).
   int pH_steps = 0;
   bool pH_quasi = false;
-  bool pflat = false;              // the last angle step predicted a decrease below the objective's rounding
+  bool pflat = false;  // the last angle step (kept Hessian) predicted a decrease within the objective's noise
   Eigen::VectorXd pqs, pqy, pqhs;  // nc: the secant update's step, gradient change, H·step
   // The piece whose factor Kp holds (nz free variables, ng velocity rows in pA, penalties rho_r),
   // left by the last successful solve of a piece's rows; −1 once Kp, pA or rho_r are reused. The

@@ -16,4 +16,8 @@ namespace ciid::qpcc {
 void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& file,
                          const std::string& prefix);
 
+// A settings file (`ciid solve --settings`): the defaults with the file's map applied; an empty
+// file keeps the defaults. Errors name the file: a folder, unreadable, not YAML, or a bad setting.
+Settings read_settings_yaml(const std::string& path);
+
 }  // namespace ciid::qpcc
