@@ -553,34 +553,18 @@ TEST(CanPathScenario, FrankaSandingWithinBoundsOnTheOneTickOldState) {
   }
 }
 
-// Not run (DISABLED_): with the scenario's controller.can_set (the pad's gaps estimated within the
-// readings' quantization band, gap_stabilization 0.3, joint velocities held in their cells, loaded
-// spheres without normal velocity) it met every bound, nominal and at 30 N, until session 8 made
-// the link do what ciidd does at tick 0 (no reply, so no controller and no torque; the script's
-// clock k·Δt): the link now gives the processes' torques over vcan to 2e-9 N·m
-// (CanPathVcan.DISABLED_LinkMatchesCiiddAndCiidSimOverVcan) and the nominal 8 s run misses (force
-// max 330 N, in contact 0.79, path max 56 mm), as the guest's 7.5 s run does (force max 15 N, in
-// contact 0.89; the two part at tick 978 on the arithmetic's last bits). The pass was one
-// outcome of a chaotic run: 0 of 9 runs with a perturbed parameter (force 20 ± 0.001, speed
-// 0.0501, table height ± 0.1 mm, mu 0.39 / 0.41, force 15 / 25) met every bound, each a different
-// failure (force spikes of 0.1-0.9 kN, the pad off the table, or stuck at the cone's edge and
-// never sliding). Measured cause of one: the `until: contact` touch phase never sees 2 N predicted
-// on the CAN data (the gap observer and β = 0.3 close the last 0.1 mm geometrically, the pad
-// hovers); it ends by its 2 s timeout with the height target 2 cm below the table, every run,
-// host and guest (docs/scenarios.md, "Over CAN, in process"). Sessions 9-10: with the solver's
-// polish_try_slide the pad no longer sticks (path max <= 5 mm on all 15 runs of the ensemble) and
-// the nominal run passes, but force = 30 misses (force max 24.6 N, stick at rest 0.14): the shear
-// sits on the friction cone's edge on every in-contact tick, exact data too, and the readings'
-// noise tips that stick into a slide (docs/scenarios.md, "The stuck pad"). Session 11 (velocity
-// gain 0.3 with delay_ticks 1, the height held at the table): 14 of 30 variations meet every bound
-// here (4 before), the worst force max 29 N (was 1.1 kN); the nominal misses (force max 6.05 N,
-// stick at rest 0.88), force = 30 too (force max 29 N, path max 5.8 mm), while the guest's 7.5 s run
-// over vcan meets every bound (scenario_can_vm_franka_sanding). Session 12 (the rest hold on the
-// pad, polish_slide_threshold 3e-7): 24 of 30, none missing the stick at rest; the nominal run
-// passes, force = 30 misses force max only (3.39 N of 3).
-TEST(CanPathScenario, DISABLED_FrankaSandingWithinBoundsOnTheQuantizedOneTickOldState) {
+// The sanding on the CAN path (MIT quantization and replies one tick old, as over vcan) with the
+// scenario's controller.can_set: every bound, nominal, at 30 N, and on four variations that missed
+// the force max bound before the pad's face was domed (session 15; docs/robots.md). Measured on 60
+// variations: 60 meet every bound (46 with a flat face, whose rim spheres sat at zero gap while the
+// controller loaded one sphere, and a micro-radian tilt in the simulator touched one for a tick:
+// 3-5 N spikes against the 3 N bound). The history of this test (disabled sessions 8-14: the touch
+// phase, the stuck pad, the one-tick-old velocity) is in docs/scenarios.md, "Over CAN, in process".
+TEST(CanPathScenario, FrankaSandingWithinBoundsOnTheQuantizedOneTickOldState) {
   for (const std::vector<std::string>& sets :
-       {std::vector<std::string>{}, std::vector<std::string>{"force=30"}}) {
+       {std::vector<std::string>{}, std::vector<std::string>{"force=30"},
+        std::vector<std::string>{"force=16"}, std::vector<std::string>{"mu=0.55"},
+        std::vector<std::string>{"speed=0.04"}, std::vector<std::string>{"table_height=0.35"}}) {
     const ScenarioRun fixed = expect_within_bounds_with_can_set("franka_sanding", sets);
     EXPECT_GE(fixed.summary["metrics"]["in_contact_fraction"]["value"].get<double>(), 0.99);
   }

@@ -250,8 +250,13 @@
 
   <!--
     Contact face of the pad: origin at the centre of the face, z along the flange axis (pointing out of
-    the tool, into the work surface). Five spheres of r 0.008 m (four on a 0.035 m circle, one at the
-    centre) are tangent to the face plane z = 0, so a flat surface gives five well-spread contact points.
+    the tool, into the work surface). Five spheres of r 0.008 m: one at the centre, tangent to the face
+    plane z = 0, and four on a 0.035 m circle standing 0.2 mm behind it (a slightly domed face). On a
+    flat surface the centre sphere carries the load and a rim sphere touches only past a tilt of
+    5.7 mrad. With all five tangent, the rigid flat face's load was statically indeterminate: the
+    controller carried it on one sphere while the other four sat at zero gap, and a tilt of
+    micro-radians in the simulator touched one of them for a tick (3-5 N force spikes while sliding;
+    docs/robots.md).
   -->
   <link name="sanding_pad">
     <collision>
@@ -259,19 +264,19 @@
       <geometry><sphere radius="0.008"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0.035 0 -0.008" rpy="0 0 0"/>
+      <origin xyz="0.035 0 -0.0082" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0 0.035 -0.008" rpy="0 0 0"/>
+      <origin xyz="0 0.035 -0.0082" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
     </collision>
     <collision>
-      <origin xyz="-0.035 0 -0.008" rpy="0 0 0"/>
+      <origin xyz="-0.035 0 -0.0082" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
     </collision>
     <collision>
-      <origin xyz="0 -0.035 -0.008" rpy="0 0 0"/>
+      <origin xyz="0 -0.035 -0.0082" rpy="0 0 0"/>
       <geometry><sphere radius="0.008"/></geometry>
     </collision>
   </link>

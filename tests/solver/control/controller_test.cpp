@@ -220,6 +220,9 @@ struct SandingCase {
   }
 };
 
+// The pad's centre sphere touches the table and carries the whole 20 N sliding on the cone's
+// boundary; the four rim spheres stand 0.2 mm behind the face (the domed pad) and break, their
+// normal velocity the one that keeps their gap: gap / dt.
 TEST(Controller, PandaSandingSlidesOnTheConeBoundary) {
   SandingCase k;
   Command cmd = k.c.make_command();
@@ -228,20 +231,31 @@ TEST(Controller, PandaSandingSlidesOnTheConeBoundary) {
   const double dt = k.c.settings().dt;
   const double mu = 0.4;  // the table's
   double sum_n = 0.0;
+  int sliding = 0;
   const qpcc::Results& res = k.c.results();
   for (int i = 0; i < cmd.num_contacts; ++i) {
     const Eigen::Vector3d l = cmd.lambda_c.segment<3>(3 * i);
     const Eigen::Vector3d sig = res.sigma.segment<3>(3 * i);
+    const double gap = k.c.contacts()[i].gap;
     sum_n += l.z();
-    EXPECT_EQ(cmd.modes[static_cast<std::size_t>(i)], qpcc::Mode::Slide) << i;
-    EXPECT_GT(l.z(), 0.0);
-    EXPECT_NEAR(l.head<2>().norm(), mu * l.z(), 1e-6 * l.z()) << i;  // on the cone boundary
-    // Opposite the slip: lambda_T = -mu lambda_N sigma_T / |sigma_T|; the slip is along +x.
-    EXPECT_GT(sig.head<2>().norm(), 0.04);
-    EXPECT_LT((l.head<2>() / l.head<2>().norm() + sig.head<2>() / sig.head<2>().norm()).norm(), 1e-6) << i;
-    EXPECT_LT(l.x(), 0.0);
-    EXPECT_NEAR(sig.z(), 0.0, 1e-8);
+    if (gap < 1e-6) {  // the centre sphere
+      ++sliding;
+      EXPECT_EQ(cmd.modes[static_cast<std::size_t>(i)], qpcc::Mode::Slide) << i;
+      EXPECT_GT(l.z(), 0.0);
+      EXPECT_NEAR(l.head<2>().norm(), mu * l.z(), 1e-6 * l.z()) << i;  // on the cone boundary
+      // Opposite the slip: lambda_T = -mu lambda_N sigma_T / |sigma_T|; the slip is along +x.
+      EXPECT_GT(sig.head<2>().norm(), 0.04);
+      EXPECT_LT((l.head<2>() / l.head<2>().norm() + sig.head<2>() / sig.head<2>().norm()).norm(), 1e-6) << i;
+      EXPECT_LT(l.x(), 0.0);
+      EXPECT_NEAR(sig.z(), 0.0, 1e-8);
+    } else {
+      EXPECT_NEAR(gap, 2.0e-4, 1e-6) << i;
+      EXPECT_EQ(cmd.modes[static_cast<std::size_t>(i)], qpcc::Mode::Break) << i;
+      EXPECT_EQ(l.norm(), 0.0) << i;
+      EXPECT_NEAR(sig.z(), gap / dt, 1e-6) << i;
+    }
   }
+  EXPECT_EQ(sliding, 1);
   EXPECT_NEAR(sum_n, 20.0 * dt, 1e-6 * 20.0 * dt);
 }
 

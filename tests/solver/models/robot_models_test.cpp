@@ -291,7 +291,7 @@ TEST(PandaModel, FlangeMatchesTheDhTable) {
   }
 }
 
-TEST(PandaModel, SandingPadGivesFiveCoplanarContactSpheres) {
+TEST(PandaModel, SandingPadGivesACentreSphereOnTheFaceAndFourRimSpheresBehindIt) {
   const Model m = panda();
   ASSERT_TRUE(m);
   const auto pad = m->getLink("sanding_pad");
@@ -307,12 +307,20 @@ TEST(PandaModel, SandingPadGivesFiveCoplanarContactSpheres) {
   ASSERT_EQ(pad->collision_array.size(), 5u);
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   int on_circle = 0;
+  int at_centre = 0;
   for (const auto& [c, r] : s) {
     EXPECT_DOUBLE_EQ(r, 0.008);
-    EXPECT_NEAR(c.z(), -r, 1e-15) << "each sphere must be tangent to the face plane z = 0";
     centroid += c / 5.0;
-    if (std::abs(c.head<2>().norm() - 0.035) < 1e-12) ++on_circle;
+    if (c.head<2>().norm() < 1e-12) {
+      ++at_centre;
+      EXPECT_NEAR(c.z(), -r, 1e-15) << "the centre sphere must be tangent to the face plane z = 0";
+    } else if (std::abs(c.head<2>().norm() - 0.035) < 1e-12) {
+      ++on_circle;
+      // The domed face: a rim sphere touches a flat surface only past a tilt of 0.2 / 35 rad.
+      EXPECT_NEAR(c.z(), -r - 2.0e-4, 1e-15) << "each rim sphere must stand 0.2 mm behind the face";
+    }
   }
+  EXPECT_EQ(at_centre, 1);
   EXPECT_EQ(on_circle, 4);
   EXPECT_LT(centroid.head<2>().norm(), 1e-12) << "pad contacts must be centred on the tool axis";
   // Nothing else on the tool reaches the face plane: the housing ends above the sphere tops.
