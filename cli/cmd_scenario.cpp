@@ -311,8 +311,8 @@ std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller
   phases.reserve(static_cast<std::size_t>(steps));
   msg::TaskTargets m{};
   long observed = -1;  // ticks observed by the script
-  // The contact streak of the current `until: contact` phase as the script counts it
-  // (TargetScript::observe: consecutive ticks of the phase at or above its threshold). The phase can
+  // The event streak of the current `until:` phase as the script counts it
+  // (TargetScript::observe: consecutive ticks of the phase with its event, Phase::event_tick). The phase can
   // end at tick k only once the streak over ticks up to k - 1 reaches contact_ticks, so with the
   // streak s known up to tick `observed`, ticks up to observed + contact_ticks - s can be sent
   // before their feedback arrived and the run is the same as one tick at a time (in the QEMU guest
@@ -334,8 +334,7 @@ std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller
           if (tick > observed) {
             script.observe(tick, ok, fn);
             if (cur_phase >= 0 && tick >= phase_tick) {
-              const double thr = sc.phases[static_cast<std::size_t>(cur_phase)].contact_threshold;
-              streak = ok && fn >= thr ? streak + 1 : 0;
+              streak = sc.phases[static_cast<std::size_t>(cur_phase)].event_tick(ok, fn) ? streak + 1 : 0;
             }
             observed = tick;
           }

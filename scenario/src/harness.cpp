@@ -52,6 +52,12 @@ bool has_rotation(control::TaskType t) {
          t == control::TaskType::kBasePose;
 }
 
+double longest_ramp(const Phase& p) noexcept {
+  double r = 0.0;
+  for (const TaskChange& ch : p.changes) r = std::max(r, ch.ramp);
+  return r;
+}
+
 }  // namespace
 
 struct Harness::Cols {
@@ -174,8 +180,15 @@ void Harness::setup_trace() {
 
 void TargetScript::start_phase(int p, long tick, double t) {
   // The ending phase's changes at its end: a ramp as long as the phase reaches its value (the last
-  // update saw it one tick short, and a velocity ramped to rest would stay a hair above zero).
-  if (phase_ >= 0) apply_changes(sc_.phases[static_cast<std::size_t>(phase_)], t - phase_t0_, false);
+  // update saw it one tick short, and a velocity ramped to rest would stay a hair above zero). A
+  // phase its event ends ends on every ramp's final value, so the next phases' moves (relative to
+  // it) do not depend on when the event came: the jump's push ends at lift-off, its target at the
+  // top.
+  if (phase_ >= 0) {
+    const Phase& ending = sc_.phases[static_cast<std::size_t>(phase_)];
+    const double el = t - phase_t0_;
+    apply_changes(ending, ending.until == Until::kDuration ? el : std::max(el, longest_ramp(ending)), false);
+  }
   phase_ = p;
   phase_tick_ = tick;
   phase_t0_ = t;
@@ -203,14 +216,14 @@ TargetScript::TargetScript(const Scenario& sc, control::Controller& controller)
 
 bool TargetScript::needs_observations() const noexcept {
   return phase_ >= 0 && phase_ + 1 < static_cast<int>(sc_.phases.size()) &&
-         sc_.phases[static_cast<std::size_t>(phase_)].until_contact;
+         sc_.phases[static_cast<std::size_t>(phase_)].until != Until::kDuration;
 }
 
 void TargetScript::observe(long tick, bool ok, double normal_force) noexcept {
   if (phase_ < 0 || tick < phase_tick_) return;
-  const double threshold =
-      sc_.phases.empty() ? 1.0 : sc_.phases[static_cast<std::size_t>(phase_)].contact_threshold;
-  contact_streak_ = ok && normal_force >= threshold ? contact_streak_ + 1 : 0;
+  if (sc_.phases.empty()) return;
+  contact_streak_ =
+      sc_.phases[static_cast<std::size_t>(phase_)].event_tick(ok, normal_force) ? contact_streak_ + 1 : 0;
 }
 
 void TargetScript::update(long tick, double t, const control::State& state) {
@@ -235,7 +248,7 @@ void TargetScript::update(long tick, double t, const control::State& state) {
     const Phase& p = sc_.phases[static_cast<std::size_t>(phase_)];
     const double el = t - phase_t0_;
     bool done = false;
-    if (p.until_contact)
+    if (p.until != Until::kDuration)
       done = (el >= p.duration - 1e-9 && contact_streak_ >= p.contact_ticks) ||
              (p.timeout > 0.0 && el >= p.timeout - 1e-9);
     else

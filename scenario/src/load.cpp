@@ -288,15 +288,19 @@ std::vector<Phase> parse_script(const YAML::Node& script, const control::Control
     p.name = n["name"] ? n["name"].as<std::string>() : "phase" + std::to_string(i);
     if (n["duration"]) p.duration = num(n["duration"], file, k + ".duration");
     if (n["until"]) {
-      if (n["until"].as<std::string>() != "contact")
-        throw ConfigError(file, k + ".until", "the only event is 'contact'");
-      p.until_contact = true;
+      const std::string u = n["until"].as<std::string>();
+      if (u == "contact")
+        p.until = Until::kContact;
+      else if (u == "lift_off")
+        p.until = Until::kLiftOff;
+      else
+        throw ConfigError(file, k + ".until", "'" + u + "' is not an event: contact or lift_off");
     }
     if (n["threshold"]) p.contact_threshold = num(n["threshold"], file, k + ".threshold");
     if (n["timeout"]) p.timeout = num(n["timeout"], file, k + ".timeout");
     if (n["expect"]) p.expect = parse_expect(n["expect"], file, k + ".expect");
-    if (!(p.duration > 0.0) && !p.until_contact)
-      throw ConfigError(file, k + ".duration", "a phase needs duration > 0 or until: contact");
+    if (!(p.duration > 0.0) && p.until == Until::kDuration)
+      throw ConfigError(file, k + ".duration", "a phase needs duration > 0 or an until: event");
     if (const YAML::Node tasks = n["tasks"]) {
       if (!tasks.IsMap()) throw ConfigError(file, k + ".tasks", "expected a map task name -> changes");
       for (const auto& kv : tasks) {

@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <fstream>
+#include <tuple>
+#include <utility>
 
 #include "ciid/common/config_error.hpp"
 #include "ciid/control/controller.hpp"
@@ -87,6 +89,62 @@ TEST(ScenarioLoad, RampsEndOnTheirValueAtThePhaseEnd) {
   std::filesystem::remove_all(dir);
 }
 
+// `until: lift_off` ends a phase once the predicted normal force has stayed below the threshold
+// for 5 ticks (after the phase's `duration`), or at its timeout. A phase its event ends ends on
+// its ramps' final values: the next phase's move starts from the top of the push, whenever the
+// feet left.
+TEST(ScenarioLoad, LiftOffEndsAPhaseOnItsRampsFinalValues) {
+  const auto dir = tmp("lift_off");
+  const std::string script =
+      "script=[{name: push, duration: 0.05, until: lift_off, threshold: 1.0, timeout: 0.2,"
+      " tasks: {base: {move: [0.0, 0.0, 0.15], ramp: 0.2}}},"
+      " {name: flight, duration: 1.0, tasks: {base: {move: [0.0, 0.0, -0.1], ramp: 0.0}}}]";
+  const scenario::Scenario sc =
+      scenario::load_scenario(test::config_path("scenarios/go2_jumping.yaml"), {script}, dir);
+  ASSERT_EQ(sc.phases.size(), 2u);
+  EXPECT_EQ(sc.phases[0].until, scenario::Until::kLiftOff);
+  control::Controller c = control::Controller::from_yaml(sc.controller_file.string());
+  const int base = c.task_index("base");
+  ASSERT_GE(base, 0);
+  const control::State s = c.make_state();
+  const double dt = c.settings().dt;
+  // lift_off_tick: the first tick the controller predicts less than 1 N (-1: never).
+  auto run = [&](long lift_off_tick, bool ok) {
+    scenario::TargetScript script_run(sc, c);
+    long flight_start = -1;
+    double z0 = 0.0, z_push_end = 0.0, z_flight = 0.0;
+    for (long k = 0; k < 400 && flight_start < 0; ++k) {
+      script_run.update(k, static_cast<double>(k) * dt, s);
+      const double z = script_run.targets()[static_cast<std::size_t>(base)].position.z();
+      if (k == 0) z0 = z;
+      if (script_run.phase() == 1) {
+        flight_start = k;
+        z_flight = z;
+      } else {
+        z_push_end = z;
+      }
+      script_run.observe(k, ok, lift_off_tick >= 0 && k >= lift_off_tick ? 0.2 : 150.0);
+    }
+    return std::tuple{flight_start, z0, z_push_end, z_flight};
+  };
+  // Lift-off at tick 80 (0.08 s into the push): the streak of 5 ticks ends the push at tick 85.
+  {
+    const auto [start, z0, z_end, z_flight] = run(80, true);
+    EXPECT_EQ(start, 85);
+    EXPECT_LT(z_end - z0, 0.15 - 0.01) << "the push's ramp was not done when the feet left";
+    EXPECT_NEAR(z_flight, z0 + 0.15 - 0.1, 1e-12) << "the flight's move starts from the top of the push";
+  }
+  // A lift-off before the phase's duration (0.05 s) ends it at its duration.
+  EXPECT_EQ(std::get<0>(run(10, true)), 50);
+  // No lift-off: the timeout (0.2 s). Failed steps never count toward the event.
+  for (const auto& [tick, ok] : {std::pair{-1L, true}, std::pair{80L, false}}) {
+    const auto [start, z0, z_end, z_flight] = run(tick, ok);
+    EXPECT_EQ(start, 200);
+    EXPECT_NEAR(z_flight, z0 + 0.15 - 0.1, 1e-12);
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(ScenarioLoad, OverridesAndErrorsNameTheKey) {
   const auto file = test::config_path("scenarios/go2_jumping.yaml");
   const auto dir = tmp("errors");
@@ -105,6 +163,7 @@ TEST(ScenarioLoad, OverridesAndErrorsNameTheKey) {
   EXPECT_EQ(key_of({"metrics.apex_error.maxx=1"}), "metrics.apex_error.maxx");
   EXPECT_EQ(key_of({"script=[{name: x, tasks: {nope: {weight: 1}}, duration: 1}]"}), "script[0].tasks.nope");
   EXPECT_EQ(key_of({"script=[{name: x}]"}), "script[0].duration");
+  EXPECT_EQ(key_of({"script=[{name: x, duration: 1, until: landing}]"}), "script[0].until");
   EXPECT_EQ(key_of({"jump_height=fast"}), "parameters.jump_height");  // read by an expression
   std::filesystem::remove_all(dir);
 }

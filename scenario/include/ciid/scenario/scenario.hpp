@@ -49,15 +49,27 @@ struct TaskChange {
 // Expected contact mode of in-contact ticks during a phase (for the mode metrics).
 enum class Expect { kAny, kStick, kSlide, kBreak };
 
+// The event an `until:` phase ends on, from the controller's predicted normal force (Σ over its
+// contacts): `contact` once it is at or above the threshold, `lift_off` once it is below.
+enum class Until { kDuration, kContact, kLiftOff };
+
 struct Phase {
   std::string name;
   double duration = 0.0;           // s; with `until`, the earliest end
-  bool until_contact = false;      // ends when the controller predicts a normal force >= threshold
-  double contact_threshold = 1.0;  // N, held for contact_ticks consecutive ticks
+  Until until = Until::kDuration;  // the event that ends the phase (kDuration: none)
+  double contact_threshold = 1.0;  // N, the event held for contact_ticks consecutive ticks
   int contact_ticks = 5;
-  double timeout = 0.0;  // s, with until_contact (0: none)
+  double timeout = 0.0;  // s, with an event (0: none)
   Expect expect = Expect::kAny;
   std::vector<TaskChange> changes;
+
+  // Whether a tick with this prediction counts toward the phase's event (ok: the step succeeded).
+  [[nodiscard]] bool event_tick(bool ok, double normal_force) const noexcept {
+    if (!ok) return false;
+    if (until == Until::kContact) return normal_force >= contact_threshold;
+    if (until == Until::kLiftOff) return normal_force < contact_threshold;
+    return false;
+  }
 };
 
 // ---- the scenario ---------------------------------------------------------------------------
@@ -128,7 +140,7 @@ class Trace {
 
 // Turns the phases into task targets, one update per tick. The same code drives the in-process
 // harness and the targets `ciid scenario --processes` sends to ciidd, so both run one script.
-// The only feedback is the `until: contact` event: observe() each tick's predicted normal force.
+// The only feedback is the `until:` events: observe() each tick's predicted normal force.
 class TargetScript {
  public:
   TargetScript(const Scenario& scenario, control::Controller& controller);
@@ -140,7 +152,7 @@ class TargetScript {
   // order; ticks before the current phase started are ignored (they cannot end it).
   void observe(long tick, bool ok, double normal_force) noexcept;
   // Whether the next update() depends on observe() of every tick before it: the current phase
-  // ends on a contact event.
+  // ends on an event.
   [[nodiscard]] bool needs_observations() const noexcept;
 
   [[nodiscard]] const control::Controller::Targets& targets() const noexcept { return targets_; }
