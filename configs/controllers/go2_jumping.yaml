@@ -20,6 +20,14 @@ regularization:
 joint_limits:
   enabled: true
   weight: 1.0e4
+  # Slow a joint down before its limit (rad/s²). Without it, the hips swung out at up to 16 rad/s in
+  # the push phase after lift-off and met their 1.047 rad limit at 8.6 rad/s. The one-tick window
+  # then asked them to stop in a tick: every joint at its torque limit, and a pitch kick that
+  # landed the high jumps 0.17-0.21 rad pitched. Over 20 jump variations (exact / lag / quantized
+  # + lag), runs within every bound: 15 / 16 / 15 without it, 19 / 19 / 19 at 150. 100, 120, 200
+  # and 300 gave 19/17, 19/18, 18/15 and 18/16 (exact / quantized + lag), 30 and 50 worse
+  # (docs/controller.md, "Joint limits").
+  braking: 150
 solver:
   # Small initial penalties with a strong mode profile: measured to converge on these problems
   # (Go2 standing: 116 iterations; the qpcc defaults stop at max_iter). The closed-loop jump

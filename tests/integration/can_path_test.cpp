@@ -503,25 +503,25 @@ double final_base_height(const scenario::Trace& tr, double window) {
 
 // The Go2 jump on the CAN path (MIT quantization and replies one tick old, as over vcan): with
 // the scenario's controller.can_set (the estimate held in each position reading's cell, loaded
-// feet without normal velocity) every bound is met, nominal and at jump_height 0.07, and the robot
-// stands at the end; the nominal run taking the readings as they are misses (measured: 3 feet
-// resting, landing orientation 0.170 rad).
+// feet without normal velocity) every bound is met, nominal, at jump_height 0.07 and at 0.11, and
+// the robot stands at the end. The 0.11 run taking the readings as they are misses (measured:
+// 1 foot re-made). Since session 15 (joint_limits.braking in go2_jumping.yaml) the nominal run
+// on the raw readings passes too. Over 20 variations: 19 of 20 with can_set, 16 raw (10 raw
+// before the braking).
 // Since session 8 the scenario's `stance` contact_velocity task brings a foot within the margin
 // down at kp * gap from touchdown on (docs/scenarios.md); without it the nominal run re-made 3.
-// Fragile still (measured session 8): mu 0.5 and jump_height 0.08 miss on the lagged data,
-// jump_height 0.13 everywhere (landing orientation), and a normal weight of 10 instead of 3
-// re-makes 2 on the quantized data.
 TEST(CanPathScenario, Go2JumpWithinBoundsOnTheQuantizedOneTickOldState) {
   for (const std::vector<std::string>& sets :
-       {std::vector<std::string>{}, std::vector<std::string>{"jump_height=0.07"}}) {
+       {std::vector<std::string>{}, std::vector<std::string>{"jump_height=0.07"},
+        std::vector<std::string>{"jump_height=0.11"}}) {
     const ScenarioRun fixed = expect_within_bounds_with_can_set("go2_jumping", sets);
     EXPECT_GE(fixed.summary["metrics"]["contacts_broken_by_controller"]["value"].get<double>(), 4);
     EXPECT_EQ(fixed.summary["metrics"]["contacts_remade"]["value"].get<double>(), 4) << "the four feet";
     EXPECT_GT(final_base_height(fixed.trace, 0.2), 0.28) << "standing";
   }
   const Variant can{true, true, true};
-  const ScenarioRun raw = run_scenario("go2_jumping", {}, can, false);
-  report_scenario("go2_jumping (readings as they are)", can, raw.summary);
+  const ScenarioRun raw = run_scenario("go2_jumping", {"jump_height=0.11"}, can, false);
+  report_scenario("go2_jumping (readings as they are, jump_height=0.11)", can, raw.summary);
   EXPECT_FALSE(raw.summary["passed"].get<bool>()) << "the case the estimate fixes";
 }
 

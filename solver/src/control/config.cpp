@@ -360,10 +360,13 @@ Controller Controller::from_yaml(const std::string& file) {
     }
   }
   if (const YAML::Node jl = root["joint_limits"]) {
-    check_keys(jl, file, "joint_limits", {"enabled", "weight"});
+    check_keys(jl, file, "joint_limits", {"enabled", "weight", "braking"});
     if (jl["enabled"]) cs.joint_limits = read_bool(jl["enabled"], file, "joint_limits.enabled");
     cs.joint_limit_weight = read_double(jl, file, "joint_limits", "weight", cs.joint_limit_weight);
     if (!(cs.joint_limit_weight > 0.0)) throw ConfigError(file, "joint_limits.weight", "must be > 0");
+    cs.joint_limit_braking = read_double(jl, file, "joint_limits", "braking", cs.joint_limit_braking);
+    if (!(cs.joint_limit_braking >= 0.0))
+      throw ConfigError(file, "joint_limits.braking", "must be >= 0 (rad/s², 0: off)");
   }
   // The QPCC settings: the reader `ciid solve` and the daemon's controller.solver overrides use,
   // so every qpcc::Settings key is accepted here too, with the same checks and messages.

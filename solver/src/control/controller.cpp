@@ -685,11 +685,18 @@ StepStatus Controller::step(const State& measured, const Targets& targets, Comma
     rt_.tail(m_limit_).setZero();
     Sc_.bottomRows(m_limit_).setZero();
     const int off_v = M.joint_v_offset(), off_q = M.joint_q_offset();
+    const double brake = settings_.joint_limit_braking;
     for (int j = 0; j < na_; ++j) {
       const double vmax = M.velocity_limit[off_v + j];
       const double qn = q_[off_q + j];
-      double hi = std::min(vmax, (M.upper_position_limit[off_q + j] - qn) / dt);
-      double lo = std::max(-vmax, (M.lower_position_limit[off_q + j] - qn) / dt);
+      const double to_hi = M.upper_position_limit[off_q + j] - qn;
+      const double to_lo = qn - M.lower_position_limit[off_q + j];
+      double hi = std::min(vmax, to_hi / dt);
+      double lo = std::max(-vmax, -to_lo / dt);
+      if (brake > 0.0) {  // the speed from which the joint stops at the limit
+        hi = std::min(hi, std::sqrt(2.0 * brake * std::max(0.0, to_hi)));
+        lo = std::max(lo, -std::sqrt(2.0 * brake * std::max(0.0, to_lo)));
+      }
       hi = std::max(hi, -vmax);
       lo = std::min(lo, vmax);
       if (lo > hi) lo = hi = 0.5 * (lo + hi);

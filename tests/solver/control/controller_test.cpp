@@ -411,6 +411,54 @@ TEST(Controller, ConfigErrorsNameTheKey) {
   EXPECT_EQ(error_key_of("panda_free_space.yaml", "weight: 100", "weight: 100"), "<none>");
 }
 
+// The Panda free-space config with a joint_limits block appended (the file has none).
+std::string panda_with_joint_limits(const std::string& block) {
+  std::ifstream in(cfg("panda_free_space.yaml"));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string path = cfg("test_tmp_joint_limits.yaml");  // beside it: the URDF path resolves
+  std::ofstream(path) << text << "joint_limits: " << block << "\n";
+  return path;
+}
+
+// joint_limits.braking: joint 4 runs at 2 rad/s toward its upper limit, 5 mrad away. Without
+// braking its window is min(v_max, 5 mrad / dt) = v_max and nothing slows it beyond the tasks'
+// damping; with 150 rad/s² the predicted v+ is cut to the speed it can still stop from,
+// √(2 · 150 · 0.005) = 1.22 rad/s (a soft row at weight 1e4 against the pad task's 100).
+TEST(Controller, JointLimitBrakingSlowsAJointBeforeItsLimit) {
+  auto v_next = [](const std::string& block) {
+    const std::string path = panda_with_joint_limits(block);
+    Controller c = Controller::from_yaml(path);
+    std::filesystem::remove(path);
+    State s = c.make_state();
+    s.q = panda_home(c);
+    const int j = 3;  // panda_joint4
+    s.q[j] = c.model().upper_position_limit[j] - 0.005;
+    s.v.setZero();
+    s.v[j] = 2.0;
+    Controller::Targets t = c.make_targets();
+    c.hold(s, t);
+    Command cmd = c.make_command();
+    EXPECT_EQ(c.step(s, t, cmd), StepStatus::kOk);
+    return cmd.v_next[j];
+  };
+  const double window = std::sqrt(2.0 * 150.0 * 0.005);
+  const double free = v_next("{enabled: true, weight: 1.0e4}");
+  const double braked = v_next("{enabled: true, weight: 1.0e4, braking: 150}");
+  EXPECT_GT(free, 1.9) << "the one-tick window does not act 5 mrad before the limit";
+  EXPECT_LT(braked, window * (1.0 + 1e-3));
+  EXPECT_GT(braked, window * (1.0 - 2e-2)) << "cut to the window, not stopped";
+  // A negative deceleration is named.
+  const std::string path = panda_with_joint_limits("{braking: -1}");
+  std::string key = "<none>";
+  try {
+    Controller::from_yaml(path);
+  } catch (const ConfigError& e) {
+    key = e.key();
+  }
+  std::filesystem::remove(path);
+  EXPECT_EQ(key, "joint_limits.braking");
+}
+
 // Keys the solver block did not accept before it used qpcc::apply_settings_yaml: they reach the
 // controller's settings, the others keep their values.
 TEST(Controller, SolverBlockTakesEveryQpccSetting) {

@@ -83,6 +83,10 @@ struct ControllerSettings {
   bool regularize_to_equilibrium = false;
   bool joint_limits = true;
   double joint_limit_weight = 1e4;
+  // rad/s² (0: off): a joint nearer its position limit than its braking distance at this
+  // deceleration has its velocity window cut to √(2 a (q_lim − q)), so it slows down before the
+  // limit instead of being asked to stop within the last tick (more than its torque can give).
+  double joint_limit_braking = 0.0;
   // β ∈ (0, 1]: gap stabilization of the contact rows (Baumgarte / ERP), σ_N = J_n v⁺ + β·gap/Δt:
   // a loaded contact closes β of its gap per tick. 1 is the paper's row (the gap closed in one
   // tick). A gap error e (e.g. the MIT position step, 0.1-0.2 mm at the Panda's pad) then asks
