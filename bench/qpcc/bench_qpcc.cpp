@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "ciid/qpcc/qpcc.hpp"
@@ -37,6 +38,8 @@ Sequence make_sequence(Eigen::Index na, Eigen::Index nc, Eigen::Index m, int tic
 }
 
 bool g_polish = true;  // the polish (the default) and the cold neighbourhood search, or the ALM alone
+// --analytic-hessian: Settings::polish_analytic_hessian on (measuring a default that is off).
+bool g_analytic_hessian = false;
 
 double pct(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
@@ -55,6 +58,7 @@ void report_cold(const char* name, Eigen::Index nc, bool patch, bool polish, int
     Solver solver(p.dims());
     solver.problem = p;
     solver.settings.polish = polish;
+    solver.settings.polish_analytic_hessian = g_analytic_hessian;
     const auto t0 = std::chrono::steady_clock::now();
     solved += solver.solve() == Status::Solved;
     t.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
@@ -71,6 +75,7 @@ void report(const char* name, Eigen::Index na, Eigen::Index nc, Eigen::Index m, 
   solver.settings.warm_start = warm;
   solver.settings.polish = g_polish;
   solver.settings.explore_cold = g_polish;
+  solver.settings.polish_analytic_hessian = g_analytic_hessian;
   std::vector<double> t, it, ps;
   int solved = 0;
   for (int k = 0; k < ticks; ++k) {
@@ -98,6 +103,7 @@ void BM_Warm(benchmark::State& state) {
   Solver solver(seq.base.dims());
   solver.problem = seq.base;
   solver.settings.polish = state.range(3) != 0;
+  solver.settings.polish_analytic_hessian = g_analytic_hessian;
   std::size_t k = 0;
   for (auto _ : state) {
     solver.problem.b = seq.b[k % seq.b.size()];
@@ -116,6 +122,14 @@ BENCHMARK(BM_Warm)
 }  // namespace
 
 int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]) == "--analytic-hessian") {
+      g_analytic_hessian = true;
+      for (int k = i; k + 1 < argc; ++k) argv[k] = argv[k + 1];  // not Google Benchmark's
+      --argc;
+      break;
+    }
+  if (g_analytic_hessian) std::printf("polish_analytic_hessian: on\n");
   for (bool polish : {true, false}) {
     g_polish = polish;
     std::printf("\n=== %s ===\n",
