@@ -83,3 +83,19 @@ tasks:
     weight: 1.0e-4
     kp: 10
     kd: 6
+  # Last in the list: the rows' order is the arithmetic's, and the quantized-only sanding path is
+  # chaotic in it (second in the list: 51 of 60 variations within bounds there, 58 last).
+  # The pad's whole contact force in world axes, toward (0, 0, f): no shear. Off (weight_scale 0)
+  # until a script switches it on at rest (configs/scenarios/franka_sanding.yaml). Without it the
+  # pad held the friction of the stop, μ f sideways (8 N at 20 N), on the cone's edge all through
+  # the rest: the arm's torques can balance any tangential force, and only the contact
+  # regularization pulled it inward, below the solver's resolution (docs/scenarios.md, "The stuck
+  # pad, the velocity hold and the friction at the cone's edge").
+  - name: pad_shear
+    type: contact_force
+    links: [sanding_pad]
+    mode: full
+    weight: 1.0e4
+    target:
+      force: [0.0, 0.0, 20.0]
+      weight_scale: 0.0

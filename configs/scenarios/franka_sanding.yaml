@@ -122,9 +122,11 @@ script:
     duration: 0.3
     tasks:
       pad_xy: {velocity: [0.0, 0.0, 0.0]}
-  - name: rest
+  - name: rest         # the shear let go: the force moves to the cone's centre (paper Fig. 1)
     duration: 1.0
     expect: stick
+    tasks:
+      pad_shear: {weight: 1.0, force: $force, ramp: 0.1}
 
 metrics:
   force_rms:            {kind: force_error_rms, task: pad_force, phases: [accelerate, slide_x, turn, slide_y, stop, rest], max: 1.0, unit: N}
@@ -151,7 +153,8 @@ metrics:
   # takes over (rigid contact: the touch-down at 1 cm/s is one impulsive step, 34 N measured; at
   # 4 cm/s it was 117 N, and 230 N on the engage tick where the QPCC stopped at max_iter).
   touchdown_force_peak: {kind: max_of, column: sim_fn, phases: [approach, touch, engage, press], unit: N}
-  # Reported, not bounded: the shear the pad holds at rest (simulator). Today μ × the force (8 N at
-  # 20 N, exact data too): the polish keeps the contact on the friction cone's edge, where the
-  # CAN readings' noise tips the stick into a slide (docs/scenarios.md, "The stuck pad").
-  rest_shear_max:       {kind: max_of, column: sim_ft, phases: [rest], unit: N}
+  # The shear the pad holds at rest (simulator), after the pad_shear task's 0.1 s ramp. Without
+  # that task it stayed μ × the force (8 N at 20 N, exact data too) on the friction cone's edge,
+  # where the CAN readings' noise tips the stick into a slide (docs/scenarios.md, "The stuck pad").
+  # Measured with it, 60 variations: 0.000 N on exact data, at most 0.082 N on the CAN link.
+  rest_shear_max:       {kind: max_of, column: sim_ft, phases: [rest], skip: 0.2, max: 0.5, unit: N}

@@ -1,5 +1,6 @@
 // Controller YAML (configure time). Format: docs/controller.md; examples: configs/controllers/.
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <set>
 
@@ -187,8 +188,15 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
   t.initial.joints_a = Eigen::VectorXd::Zero(na);
   if (const YAML::Node tg = n["target"]) {
     const std::string tk = join_key(key, "target");
+    // The task's weight scale until a target changes it (0: configured but off, e.g. a rest-phase
+    // task a script switches on).
+    if (tg["weight_scale"]) {
+      t.initial.weight_scale = read_double(tg["weight_scale"], file, join_key(tk, "weight_scale"));
+      if (!(t.initial.weight_scale >= 0.0) || !std::isfinite(t.initial.weight_scale))
+        throw ConfigError(file, join_key(tk, "weight_scale"), "must be finite and >= 0");
+    }
     if (t.type == TaskType::kPosture) {
-      check_keys(tg, file, tk, {"q"});
+      check_keys(tg, file, tk, {"q", "weight_scale"});
       const YAML::Node q = tg["q"];
       if (q && q.IsMap()) {
         // By joint name; joints not listed keep 0.
@@ -205,14 +213,14 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
         t.initial.joints_q = read_vector(q, file, join_key(tk, "q"), na);
       }
     } else if (t.type == TaskType::kContactForce) {
-      check_keys(tg, file, tk, {"force"});
+      check_keys(tg, file, tk, {"force", "weight_scale"});
       const YAML::Node f = require(tg, file, tk, "force");
       if (t.full_force)
         t.initial.force = read_vec3(f, file, join_key(tk, "force"));
       else
         t.initial.force.z() = read_double(f, file, join_key(tk, "force"));
     } else {
-      check_keys(tg, file, tk, {"position", "rpy", "velocity"});
+      check_keys(tg, file, tk, {"position", "rpy", "velocity", "weight_scale"});
       if (tg["position"]) t.initial.position = read_vec3(tg["position"], file, join_key(tk, "position"));
       if (tg["rpy"]) t.initial.rotation = rpy_matrix(read_vec3(tg["rpy"], file, join_key(tk, "rpy")));
       if (tg["velocity"]) {

@@ -392,6 +392,10 @@ TEST(Controller, ConfigErrorsNameTheKey) {
       error_key_of("panda_sanding.yaml", "links: [sanding_pad]\n    mode", "links: [panda_hand]\n    mode"),
       "tasks[2].links[0]");
   EXPECT_EQ(error_key_of("panda_free_space.yaml", "tasks:", "taks:"), "taks");
+  EXPECT_EQ(error_key_of("panda_sanding.yaml", "weight_scale: 0.0", "weight_scale: -1"),
+            "tasks[5].target.weight_scale");
+  EXPECT_EQ(error_key_of("panda_sanding.yaml", "weight_scale: 0.0", "weight_scale: .nan"),
+            "tasks[5].target.weight_scale");
   // The solver block takes every qpcc::Settings key, through the reader `ciid solve` uses.
   EXPECT_EQ(error_key_of("panda_free_space.yaml", "  max_iter: 3000", "  max_itre: 3000", &reason),
             "solver.max_itre");
@@ -457,6 +461,39 @@ TEST(Controller, JointLimitBrakingSlowsAJointBeforeItsLimit) {
   }
   std::filesystem::remove(path);
   EXPECT_EQ(key, "joint_limits.braking");
+}
+
+// target.weight_scale: a task configured but off until a target switches it on. The sanding's
+// pad_shear (the pad's force in world axes toward (0, 0, f)) starts at 0, the other tasks at 1;
+// switched on at rest its rows pull the pad's shear to zero: the predicted tangential force of
+// a pad pressed at 20 N with a held 8 N shear (its reference) goes to 0.
+TEST(Controller, TargetWeightScaleStartsATaskOff) {
+  SandingCase k;
+  const Controller::Targets t0 = k.c.make_targets();
+  const int shear = k.c.task_index("pad_shear");
+  ASSERT_GE(shear, 0);
+  for (int i = 0; i < static_cast<int>(t0.size()); ++i)
+    EXPECT_EQ(t0[static_cast<std::size_t>(i)].weight_scale, i == shear ? 0.0 : 1.0) << i;
+  EXPECT_EQ(t0[static_cast<std::size_t>(shear)].force, Eigen::Vector3d(0.0, 0.0, 20.0));
+  // At rest on the table (no slip asked): the shear is free in the task terms, the stick piece's
+  // optimum, so ask for 8 N sideways through the full-force task and then for none.
+  k.t[static_cast<std::size_t>(k.c.task_index("pad_xy"))].velocity.setZero();
+  k.s.v.setZero();
+  auto shear_of = [&](const Eigen::Vector3d& f) {
+    k.t[static_cast<std::size_t>(shear)].weight_scale = 1.0;
+    k.t[static_cast<std::size_t>(shear)].force = f;
+    Command cmd = k.c.make_command();
+    EXPECT_EQ(k.c.step(k.s, k.t, cmd), StepStatus::kOk);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int i = 0; i < cmd.num_contacts; ++i)
+      sum += k.c.contacts()[i].basis * cmd.lambda_c.segment<3>(3 * i) / k.c.settings().dt;
+    return sum;
+  };
+  const Eigen::Vector3d held = shear_of(Eigen::Vector3d(8.0, 0.0, 20.0));
+  EXPECT_NEAR(held.x(), 8.0, 0.1);
+  const Eigen::Vector3d none = shear_of(Eigen::Vector3d(0.0, 0.0, 20.0));
+  EXPECT_LT(none.head<2>().norm(), 0.1);
+  EXPECT_NEAR(none.z(), 20.0, 0.1);
 }
 
 // Keys the solver block did not accept before it used qpcc::apply_settings_yaml: they reach the
