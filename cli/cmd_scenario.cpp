@@ -311,18 +311,16 @@ std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller
   phases.reserve(static_cast<std::size_t>(steps));
   msg::TaskTargets m{};
   long observed = -1;  // ticks observed by the script
-  // The event streak of the current `until:` phase as the script counts it
-  // (TargetScript::observe: consecutive ticks of the phase with its event, Phase::event_tick). The phase can
-  // end at tick k only once the streak over ticks up to k - 1 reaches contact_ticks, so with the
-  // streak s known up to tick `observed`, ticks up to observed + contact_ticks - s can be sent
-  // before their feedback arrived and the run is the same as one tick at a time (in the QEMU guest
-  // a round trip per tick doubled the cost of a tick).
-  int streak = 0, cur_phase = -1;
-  long phase_tick = 0;
+  // An `until:` phase can end at tick k only once its event streak (TargetScript::event_streak)
+  // over ticks up to k - 1 reaches contact_ticks, so with the streak s known up to tick `observed`,
+  // ticks up to observed + contact_ticks - s can be sent before their feedback arrived and the run
+  // is the same as one tick at a time (in the QEMU guest a round trip per tick doubled the cost of
+  // a tick).
   auto need_observed = [&](long k) {
     if (!script.needs_observations()) return k - kLead;
     const scenario::Phase& p = sc.phases[static_cast<std::size_t>(script.phase())];
-    return std::max(k - kLead, std::min(k - 1, k - static_cast<long>(p.contact_ticks) + streak));
+    return std::max(k - kLead,
+                    std::min(k - 1, k - static_cast<long>(p.contact_ticks) + script.event_streak()));
   };
   for (long k = 0; k < steps; ++k) {
     {
@@ -333,9 +331,6 @@ std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller
           feed.predicted.pop_front();
           if (tick > observed) {
             script.observe(tick, ok, fn);
-            if (cur_phase >= 0 && tick >= phase_tick) {
-              streak = sc.phases[static_cast<std::size_t>(cur_phase)].event_tick(ok, fn) ? streak + 1 : 0;
-            }
             observed = tick;
           }
         }
@@ -347,11 +342,6 @@ std::vector<int> stream_script(const scenario::Scenario& sc, control::Controller
     }
     if (abort.load()) break;
     script.update(k, static_cast<double>(k) * dt, state);
-    if (script.phase() != cur_phase) {  // TargetScript::start_phase: the streak starts again
-      cur_phase = script.phase();
-      phase_tick = k;
-      streak = 0;
-    }
     phases.push_back(script.phase());
     std::vector<double> w;  // the weight scales the script gave this tick (for the trace)
     for (const control::TaskTarget& x : script.targets()) w.push_back(x.weight_scale);

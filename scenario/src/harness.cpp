@@ -220,8 +220,7 @@ bool TargetScript::needs_observations() const noexcept {
 }
 
 void TargetScript::observe(long tick, bool ok, double normal_force) noexcept {
-  if (phase_ < 0 || tick < phase_tick_) return;
-  if (sc_.phases.empty()) return;
+  if (phase_ < 0 || tick < phase_tick_) return;  // phase_ >= 0: the script has phases
   contact_streak_ =
       sc_.phases[static_cast<std::size_t>(phase_)].event_tick(ok, normal_force) ? contact_streak_ + 1 : 0;
 }

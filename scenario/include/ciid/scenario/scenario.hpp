@@ -154,6 +154,9 @@ class TargetScript {
   // Whether the next update() depends on observe() of every tick before it: the current phase
   // ends on an event.
   [[nodiscard]] bool needs_observations() const noexcept;
+  // Consecutive observed ticks of the current phase with its event (Phase::event_tick); the phase
+  // can end once it reaches contact_ticks.
+  [[nodiscard]] int event_streak() const noexcept { return contact_streak_; }
 
   [[nodiscard]] const control::Controller::Targets& targets() const noexcept { return targets_; }
   [[nodiscard]] int phase() const noexcept { return phase_; }
