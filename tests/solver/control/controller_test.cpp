@@ -546,11 +546,12 @@ TEST(Controller, InvalidStateGivesZeroTorques) {
 // no allocation anywhere in step. The solver budget is cut to 100 iterations so the test stays
 // short; the path through step is the same (both solves, warm start, contact changes).
 TEST(Controller, StepNeverAllocates) {
-  for (const char* name : {"go2_standing.yaml", "panda_sanding.yaml"}) {
+  // go2_jumping.yaml: the joint-limit braking window; panda_sanding.yaml: the pad_shear task (off).
+  for (const char* name : {"go2_standing.yaml", "go2_jumping.yaml", "panda_sanding.yaml"}) {
     Controller c = Controller::from_yaml(cfg(name));
     Controller::Targets t = c.make_targets();
     State s = c.make_state();
-    if (std::string(name) == "go2_standing.yaml") {
+    if (std::string(name) != "panda_sanding.yaml") {
       s = go2_on_ground(c, t);
       c.hold(s, t);
       t[0].position.z() += 0.01;
