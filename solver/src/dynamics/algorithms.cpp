@@ -485,6 +485,52 @@ const Matrix3Xd& com_jacobian(const Model& model, Data& data, const ConstVecRef&
   return data.Jcom;
 }
 
+const Matrix3Xd& centroidal_angular_momentum_matrix(const Model& model, Data& data, const ConstVecRef& q) {
+  compute_joint_jacobians(model, data, q);
+  const int n = model.nbodies();
+  // Subtree inertias in world axes about the world origin, where data.J's columns are expressed:
+  // a column's momentum is then Ysub * S, with no transform per column.
+  for (int i = 0; i < n; ++i) data.Ysub[u(i)] = CompositeInertia{};
+  for (int i = n - 1; i >= 1; --i) {
+    add_to_parent(data.oMb[u(i)], to_composite(model.bodies[u(i)].inertia), data.Ysub[u(i)]);
+    const int p = model.bodies[u(i)].parent;
+    if (p >= 1) {
+      CompositeInertia& Yp = data.Ysub[u(p)];
+      Yp.mass += data.Ysub[u(i)].mass;
+      Yp.h += data.Ysub[u(i)].h;
+      Yp.I += data.Ysub[u(i)].I;
+    }
+  }
+  // The moving bodies' centre: the subtrees of the root's children.
+  Vector3d mc = Vector3d::Zero();
+  for (int i = 1; i < n; ++i)
+    if (model.bodies[u(i)].parent == 0) mc += data.Ysub[u(i)].h;
+  data.com = data.mass > 0.0 ? Vector3d(mc / data.mass) : Vector3d::Zero();
+  for (int i = 1; i < n; ++i) {
+    const Joint& j = model.bodies[u(i)].joint;
+    for (int k = j.idx_v; k < j.idx_v + j.nv; ++k) {
+      // (linear momentum, angular momentum about the origin) of the subtree moved by column k,
+      // then about the centre of mass: L_G = L_O − c × p.
+      const Vector6d h = inertia_times(data.Ysub[u(i)], data.J.col(k));
+      data.Ag.col(k) = h.tail<3>() - data.com.cross(h.head<3>());
+    }
+  }
+  return data.Ag;
+}
+
+Vector3d centroidal_angular_momentum_drift(const Model& model, const Data& data) {
+  // dh/dt of each body at zero generalized acceleration is its Newton–Euler force I a + v ×* I v
+  // (body axes, a = the drift acceleration); summed at the world origin, then about the centre.
+  Vector6d hdot = Vector6d::Zero();
+  for (int i = 1; i < model.nbodies(); ++i) {
+    const Inertia& I = model.bodies[u(i)].inertia;
+    const Vector6d& v = data.v[u(i)];
+    const Vector6d f = inertia_times(I, data.a[u(i)]) + cross_force(v, inertia_times(I, v));
+    hdot += force_to_parent(data.oMb[u(i)], f);
+  }
+  return hdot.tail<3>() - data.com.cross(hdot.head<3>());
+}
+
 double kinetic_energy(const Model& model, Data& data, const ConstVecRef& q, const ConstVecRef& v) {
   forward_kinematics(model, data, q, v);
   double e = 0.0;

@@ -237,6 +237,59 @@ TEST_P(Dynamics, KineticEnergyIsHalfVMvAndComJacobianMatchesFiniteDifferences) {
   EXPECT_NEAR(potential_energy(model, data, q), -data.mass * model.gravity.dot(c0), 1e-10 * data.mass);
 }
 
+TEST_P(Dynamics, CentroidalAngularMomentumIsTheSumOverBodiesAndItsDriftMatchesFiniteDifferences) {
+  CIID_LOAD_CASE_OR_SKIP(GetParam(), model);
+  Data data(model), dp(model), dm(model);
+  std::mt19937 rng(12);
+  const double eps = 1e-6;
+  Eigen::VectorXd qp(model.nq), qm(model.nq);
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(model.nv);
+  for (int s = 0; s < kStates; ++s) {
+    const Eigen::VectorXd q = random_configuration(model, rng), v = random_vector(model.nv, rng, 2.0);
+    const Matrix3Xd Ag = centroidal_angular_momentum_matrix(model, data, q);
+    EXPECT_LT((data.com - center_of_mass(model, dp, q)).norm(), 1e-14);
+    // Σ_b m_b (c_b − c) × ċ_b + R_b I_b R_bᵀ ω_b, from each body's own velocity.
+    forward_kinematics(model, dp, q, v);
+    Vector3d L = Vector3d::Zero();
+    for (BodyIndex b = 1; b < model.nbodies(); ++b) {
+      const Inertia& I = model.bodies[std::size_t(b)].inertia;
+      const SE3& X = dp.oMb[std::size_t(b)];
+      const Vector3d c = X.act(I.com);
+      const Vector6d vc = point_velocity(model, dp, b, c);
+      L += I.mass * (c - data.com).cross(vc.head<3>()) + X.R * I.I_com * X.R.transpose() * vc.tail<3>();
+    }
+    EXPECT_LT((Ag * v - L).norm(), 1e-12 * std::max(1.0, L.norm())) << "state " << s;
+    // q(t) = q ⊕ t v has constant v: d/dt (Ag v) is the drift.
+    integrate(model, q, v, eps, qp);
+    integrate(model, q, v, -eps, qm);
+    const Vector3d fd = (centroidal_angular_momentum_matrix(model, dp, qp) * v -
+                         centroidal_angular_momentum_matrix(model, dm, qm) * v) /
+                        (2 * eps);
+    forward_kinematics(model, data, q, v, zero);
+    const Vector3d drift = centroidal_angular_momentum_drift(model, data);
+    EXPECT_LT((drift - fd).norm(), 1e-6 * std::max(1.0, fd.norm())) << "state " << s;
+  }
+}
+
+TEST_P(Dynamics, CentroidalAngularMomentumIsConservedInFreeFlight) {
+  CIID_LOAD_CASE_OR_SKIP(GetParam(), model);
+  if (!model.floating_base) GTEST_SKIP() << "a fixed base takes reaction torques";
+  // Unactuated and in flight, only gravity acts: it has no moment about the centre of mass, so
+  // dL/dt = Ag v̇ + Ȧg v = 0 for the forward dynamics' v̇ = −M⁻¹ b(q, v).
+  Data data(model);
+  std::mt19937 rng(13);
+  for (int s = 0; s < kStates; ++s) {
+    const Eigen::VectorXd q = random_configuration(model, rng), v = random_vector(model.nv, rng, 2.0);
+    const Eigen::MatrixXd M = crba(model, data, q);
+    const Eigen::VectorXd vdot = M.ldlt().solve(-nonlinear_effects(model, data, q, v));
+    const Matrix3Xd Ag = centroidal_angular_momentum_matrix(model, data, q);
+    forward_kinematics(model, data, q, v, Eigen::VectorXd::Zero(model.nv));
+    const Vector3d Ldot = Ag * vdot + centroidal_angular_momentum_drift(model, data);
+    const Vector3d L = Ag * v;
+    EXPECT_LT(Ldot.norm(), 1e-9 * std::max(1.0, (Ag * vdot).norm())) << "state " << s << " |L| " << L.norm();
+  }
+}
+
 TEST_P(Dynamics, IntegrateAndDifferenceAreInverse) {
   CIID_LOAD_CASE_OR_SKIP(GetParam(), model);
   std::mt19937 rng(9);
@@ -283,6 +336,9 @@ TEST_P(Dynamics, AlgorithmsDoNotAllocate) {
     sink += crba(model, data, q).sum();
     sink += center_of_mass(model, data, q).sum();
     sink += com_jacobian(model, data, q).sum();
+    sink += centroidal_angular_momentum_matrix(model, data, q).sum();
+    forward_kinematics(model, data, q, v, a);
+    sink += centroidal_angular_momentum_drift(model, data).sum();
     sink += kinetic_energy(model, data, q, v) + potential_energy(model, data, q);
     integrate(model, q, v, 1e-3, q2);
     difference(model, q, q2, dv);

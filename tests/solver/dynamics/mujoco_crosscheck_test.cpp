@@ -30,7 +30,7 @@ struct MujocoModel {
 
 class MujocoCrossCheck : public testing::TestWithParam<ModelCase> {};
 
-TEST_P(MujocoCrossCheck, MassMatrixBiasAndFrameJacobiansAgree) {
+TEST_P(MujocoCrossCheck, MassMatrixBiasFrameJacobiansAndAngularMomentumAgree) {
   const ModelCase& c = GetParam();
   if (c.label == "UpstreamAnymalC")
     GTEST_SKIP() << "MuJoCo refuses ANYmal C's camera inertias (triangle inequality); covered by identities";
@@ -106,6 +106,21 @@ TEST_P(MujocoCrossCheck, MassMatrixBiasAndFrameJacobiansAgree) {
                  scaleb = std::max(1.0, b_expect.cwiseAbs().maxCoeff());
     EXPECT_LT((M - M_expect).cwiseAbs().maxCoeff() / scaleM, 1e-12) << "state " << s;
     EXPECT_LT((b - b_expect).cwiseAbs().maxCoeff() / scaleb, 1e-12) << "state " << s;
+
+    // Centroidal angular momentum: MuJoCo's subtree angular momentum of the robot's root body, about
+    // that subtree's centre (which includes a fixed base's static root link: ours is moved there by
+    // the linear momentum, L_c' = L_c + (c − c') × P).
+    mj_subtreeVel(m, d);
+    int root = -1;
+    for (int body = 1; body < m->nbody; ++body)
+      if (m->body_parentid[body] == 0) root = body;
+    ASSERT_GT(root, 0);
+    const Eigen::Vector3d L = centroidal_angular_momentum_matrix(model, data, q) * v;
+    const Eigen::Vector3d P = data.mass * (com_jacobian(model, data, q) * v);
+    const Eigen::Map<const Eigen::Vector3d> c_mj(d->subtree_com + 3 * root),
+        L_mj(d->subtree_angmom + 3 * root);
+    const Eigen::Vector3d L_at_mj = L + (data.com - c_mj).cross(P);
+    EXPECT_LT((L_at_mj - L_mj).norm(), 1e-12 * std::max(1.0, L_mj.norm())) << "state " << s;
 
     compute_joint_jacobians(model, data, q);
     int checked = 0;

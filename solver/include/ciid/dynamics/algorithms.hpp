@@ -66,6 +66,14 @@ const Vector3d& center_of_mass(const Model& model, Data& data, const ConstVecRef
 // Its Jacobian 3 x nv (d com / dt = Jcom v). Also sets data.com. -> data.Jcom
 const Matrix3Xd& com_jacobian(const Model& model, Data& data, const ConstVecRef& q);
 
+// Centroidal angular momentum L = Ag v: the moving bodies' angular momentum about their centre of
+// mass, world axes (the angular rows of Orin and Goswami's centroidal momentum matrix). 3 x nv.
+// Runs compute_joint_jacobians(q); also sets data.com. -> data.Ag
+const Matrix3Xd& centroidal_angular_momentum_matrix(const Model& model, Data& data, const ConstVecRef& q);
+// Its drift Ȧg v (dL/dt at zero generalized acceleration), after forward_kinematics(q, v, 0) and
+// data.com of the same q (e.g. centroidal_angular_momentum_matrix).
+Vector3d centroidal_angular_momentum_drift(const Model& model, const Data& data);
+
 // 1/2 v' M v. Runs forward_kinematics(q, v). -> data.kinetic_energy
 double kinetic_energy(const Model& model, Data& data, const ConstVecRef& q, const ConstVecRef& v);
 // -sum m_i g·c_i (zero at the world origin). Runs forward_kinematics(q). -> data.potential_energy

@@ -38,6 +38,7 @@ struct Data {
   Eigen::MatrixXd M;                // nv x nv: crba(), full symmetric
   Vector3d com = Vector3d::Zero();  // center_of_mass(), world
   Matrix3Xd Jcom;                   // 3 x nv: com_jacobian()
+  Matrix3Xd Ag;                     // 3 x nv: centroidal_angular_momentum_matrix()
   double mass = 0.0;                // total mass of the moving bodies (constant)
   double kinetic_energy = 0.0;
   double potential_energy = 0.0;
@@ -46,6 +47,7 @@ struct Data {
   std::vector<Vector6d> a_gf;          // nbodies: body acceleration with gravity (rnea)
   std::vector<Vector6d> f;             // nbodies: body forces
   std::vector<CompositeInertia> Ycrb;  // nbodies: composite inertias (body axes)
+  std::vector<CompositeInertia> Ysub;  // nbodies: subtree inertias, world axes about the world origin
   std::vector<Vector3d> sub_mc;        // nbodies: subtree mass * com, world
   std::vector<double> sub_mass;        // nbodies
   Eigen::VectorXd zero_v;              // nv zeros
