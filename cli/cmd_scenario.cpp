@@ -181,6 +181,8 @@ std::uint32_t task_kind(control::TaskType t) {
       return msg::TASK_CONTACT_FORCE;
     case control::TaskType::kContactVelocity:
       return msg::TASK_CONTACT_VELOCITY;
+    case control::TaskType::kAngularMomentum:
+      return msg::TASK_ANGULAR_MOMENTUM;
   }
   return msg::TASK_NONE;
 }

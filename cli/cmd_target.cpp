@@ -39,7 +39,8 @@ const std::map<std::string, std::uint32_t>& kinds() {
                                                          {"com", msg::TASK_COM},
                                                          {"posture", msg::TASK_POSTURE},
                                                          {"force", msg::TASK_CONTACT_FORCE},
-                                                         {"contact-velocity", msg::TASK_CONTACT_VELOCITY}};
+                                                         {"contact-velocity", msg::TASK_CONTACT_VELOCITY},
+                                                         {"angular-momentum", msg::TASK_ANGULAR_MOMENTUM}};
   return k;
 }
 
@@ -84,7 +85,9 @@ std::uint32_t kind_of(const std::string& kind, const std::string& file, const st
   if (it == kinds().end())
     throw ciid::ConfigError(
         file, key,
-        "unknown task kind '" + kind + "' (position, orientation, pose, base-pose, com, posture, force)");
+        "unknown task kind '" + kind +
+            "' (position, orientation, pose, base-pose, com, posture, force, contact-velocity, "
+            "angular-momentum)");
   return it->second;
 }
 
@@ -294,12 +297,15 @@ void add_target_command(CLI::App& app) {
   cmd->add_option("--task", s.name, "Task name (from the controller config)");
   std::vector<std::string> kind_names;
   for (const auto& [k, v] : kinds()) kind_names.push_back(k);
-  cmd->add_option("--kind", s.kind, "position, orientation, pose, base-pose, com, posture or force")
+  cmd->add_option("--kind", s.kind,
+                  "position, orientation, pose, base-pose, com, posture, force, contact-velocity or "
+                  "angular-momentum (its target momentum in --angular-velocity, N m s)")
       ->check(CLI::IsMember(kind_names));
   cmd->add_option("--position", s.position, "x,y,z (m, world)");
   cmd->add_option("--orientation", s.orientation, "quaternion x,y,z,w");
   cmd->add_option("--velocity", s.velocity, "vx,vy,vz (m/s)");
-  cmd->add_option("--angular-velocity", s.angular_velocity, "wx,wy,wz (rad/s)");
+  cmd->add_option("--angular-velocity", s.angular_velocity,
+                  "wx,wy,wz (rad/s; for angular-momentum the momentum, N m s)");
   cmd->add_option("--force", s.force, "fx,fy,fz (N, world)");
   cmd->add_option("--joints", s.joints, "posture q1,q2,... (rad)");
   cmd->add_option("--kp", s.kp, "Gain override (with --kd and --weight)");

@@ -74,3 +74,14 @@ tasks:
     links: [FL_foot, FR_foot, RL_foot, RR_foot]
     weight: [0, 0, 0]
     kp: 10
+  # The centroidal angular momentum (about the CoM), asked back to zero at kd. Off here (weight
+  # scale 0): the jump scenario turns it on for the push only. The four legs extending together
+  # give the body a pitch momentum the base tasks do not see (measured -0.27 N m s at lift-off,
+  # kept in flight: the base pitched at -0.6 rad/s), and nothing can change it once the feet are off
+  # the ground (docs/scenarios.md, "Landing pitch").
+  - name: momentum
+    type: angular_momentum
+    weight: 1
+    kd: 20
+    target:
+      weight_scale: 0

@@ -29,6 +29,14 @@ parameters:
   stance_slip_weight: 0.0
   stance_down_weight: 3.0
   mu: 0.8              # ground friction (the controller's model and the simulator's)
+  # Weight scale of the controller's `momentum` task (angular momentum to zero) in the push; off
+  # elsewhere (in flight nothing can change it; on for the whole run at 100, the landings on the
+  # quantized path re-made fewer feet: 16 of 20).
+  # With it the pitch momentum at lift-off falls from -0.25 to -0.18 N m s (nominal) and the
+  # landing orientation error from 0.10 to 0.06 rad on average over 20 variations (max 0.18 ->
+  # 0.10). Runs within every bound over those 20 on the four paths: 75 of 80 without, 80 with 50-60,
+  # 79 with 40 or 70, 77 with 100, 73 with 200 (docs/scenarios.md, "Landing pitch").
+  push_momentum_weight: 60.0
 
 environment:
   objects:
@@ -90,6 +98,7 @@ script:
     duration: $push_time
     tasks:
       base: {move: [0.0, 0.0, "${crouch + jump_height}"]}
+      momentum: {weight: $push_momentum_weight, ramp: 0.0}
   - name: flight       # ballistic: the height cannot be tracked, so the base task lets go, the
     duration: 0.05     # legs take the landing posture; ends at touchdown (predicted force)
     until: contact
@@ -99,6 +108,7 @@ script:
       base: {weight: $flight_weight, move: [0.0, 0.0, "${-jump_height - land_sink}"], ramp: 0.0}
       base_orientation: {weight: $flight_orientation_weight, ramp: 0.0}
       posture: {weight: $flight_posture_weight, ramp: 0.0}
+      momentum: {weight: 0.0, ramp: 0.0}
   - name: land         # the base task takes over again and brakes the fall
     duration: 0.3
     tasks:

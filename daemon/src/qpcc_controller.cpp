@@ -37,6 +37,8 @@ TaskKind kind_of(control::TaskType t) noexcept {
       return TaskKind::kContactForce;
     case control::TaskType::kContactVelocity:
       return TaskKind::kContactVelocity;
+    case control::TaskType::kAngularMomentum:
+      return TaskKind::kAngularMomentum;
   }
   return TaskKind::kNone;
 }
@@ -291,6 +293,10 @@ bool QpccController::convert(const TaskTargetInput& in, std::size_t task,
       break;
     case TaskKind::kContactVelocity:
       break;  // the weight only
+    case TaskKind::kAngularMomentum:
+      out.velocity.tail<3>() = ang;
+      out.acceleration.tail<3>() = ang_a;
+      break;
     case TaskKind::kNone:
       return false;
   }
@@ -396,6 +402,10 @@ void QpccController::fill_report() noexcept {
         break;
       case control::TaskType::kContactVelocity:
         break;  // no target values
+      case control::TaskType::kAngularMomentum:
+        for (std::size_t k = 0; k < 3; ++k) tv[k] = x.velocity[static_cast<Eigen::Index>(3 + k)];
+        for (std::size_t k = 0; k < 3; ++k) mv[k] = data.Ag.row(static_cast<Eigen::Index>(k)).dot(state_.v);
+        break;
       case control::TaskType::kPosture:
         break;  // na values do not fit TASK_VALUES; q is in the trace
     }

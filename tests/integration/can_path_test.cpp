@@ -504,10 +504,11 @@ double final_base_height(const scenario::Trace& tr, double window) {
 // The Go2 jump on the CAN path (MIT quantization and replies one tick old, as over vcan): with
 // the scenario's controller.can_set (the estimate held in each position reading's cell, loaded
 // feet without normal velocity) every bound is met, nominal, at jump_height 0.07 and at 0.11, and
-// the robot stands at the end. The 0.11 run taking the readings as they are misses (measured:
-// 1 foot re-made). Since session 15 (joint_limits.braking in go2_jumping.yaml) the nominal run
-// on the raw readings passes too. Over 20 variations: 19 of 20 with can_set, 16 raw (10 raw
-// before the braking).
+// the robot stands at the end. The 0.08 run taking the readings as they are misses (measured:
+// 3 feet broken by the controller, 2 re-made). Since session 15 (joint_limits.braking in
+// go2_jumping.yaml) the nominal run on the raw readings passes too, and since session 16 (the
+// push's angular-momentum task) the 0.11 one. Over 20 variations: 19 of 20 with can_set, 17 raw
+// (16 before the momentum task, 10 before the braking).
 // Since session 8 the scenario's `stance` contact_velocity task brings a foot within the margin
 // down at kp * gap from touchdown on (docs/scenarios.md); without it the nominal run re-made 3.
 TEST(CanPathScenario, Go2JumpWithinBoundsOnTheQuantizedOneTickOldState) {
@@ -520,8 +521,8 @@ TEST(CanPathScenario, Go2JumpWithinBoundsOnTheQuantizedOneTickOldState) {
     EXPECT_GT(final_base_height(fixed.trace, 0.2), 0.28) << "standing";
   }
   const Variant can{true, true, true};
-  const ScenarioRun raw = run_scenario("go2_jumping", {"jump_height=0.11"}, can, false);
-  report_scenario("go2_jumping (readings as they are, jump_height=0.11)", can, raw.summary);
+  const ScenarioRun raw = run_scenario("go2_jumping", {"jump_height=0.08"}, can, false);
+  report_scenario("go2_jumping (readings as they are, jump_height=0.08)", can, raw.summary);
   EXPECT_FALSE(raw.summary["passed"].get<bool>()) << "the case the estimate fixes";
 }
 

@@ -152,9 +152,11 @@ TEST(Validate, TaskTargetsNamesKindsAndGains) {
   t.tasks()[2].kind(42);
   EXPECT_EQ(tr::validate(t, l), Reject::bad_enum);
   fresh();
-  t.tasks()[2].kind(msg::TASK_CONTACT_VELOCITY);  // the last kind: weight only
+  t.tasks()[2].kind(msg::TASK_CONTACT_VELOCITY);  // weight only
   EXPECT_EQ(tr::validate(t, l), Reject::none);
-  t.tasks()[2].kind(msg::TASK_CONTACT_VELOCITY + 1);
+  t.tasks()[2].kind(msg::TASK_ANGULAR_MOMENTUM);  // the last kind
+  EXPECT_EQ(tr::validate(t, l), Reject::none);
+  t.tasks()[2].kind(msg::TASK_ANGULAR_MOMENTUM + 1);
   EXPECT_EQ(tr::validate(t, l), Reject::bad_enum);
   fresh();
   t.tasks()[2].force()[1] = kNaN;

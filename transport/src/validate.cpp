@@ -110,7 +110,7 @@ Reject validate(const msg::TaskTargets& s, const Limits& l) noexcept {
     const auto& t = s.tasks()[i];
     if (!terminated(t.name())) return Reject::bad_name;
     if (t.name()[0] == 0) return Reject::bad_name;
-    if (t.kind() == msg::TASK_NONE || t.kind() > msg::TASK_CONTACT_VELOCITY || !flag_ok(t.active()) ||
+    if (t.kind() == msg::TASK_NONE || t.kind() > msg::TASK_ANGULAR_MOMENTUM || !flag_ok(t.active()) ||
         !flag_ok(t.gains_override()))
       return Reject::bad_enum;
     if (!finite(t.position(), 3) || !finite(t.orientation(), 4) || !finite(t.linear_velocity(), 3) ||
@@ -154,7 +154,7 @@ Reject validate(const msg::Trace& s, const Limits& l) noexcept {
     return Reject::bad_size;
   if (s.mode() > msg::MODE_FAULT) return Reject::bad_enum;
   for (std::uint32_t i = 0; i < s.n_tasks(); ++i)
-    if (s.task_kind()[i] > msg::TASK_CONTACT_VELOCITY) return Reject::bad_enum;
+    if (s.task_kind()[i] > msg::TASK_ANGULAR_MOMENTUM) return Reject::bad_enum;
   for (std::uint32_t i = 0; i < s.n_contacts(); ++i)
     if (s.contact_mode()[i] > msg::CONTACT_SLIDE || s.measured_force_valid()[i] > 1) return Reject::bad_enum;
   return Reject::none;

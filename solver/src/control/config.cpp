@@ -68,7 +68,8 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
       {"com", TaskType::kCom},
       {"posture", TaskType::kPosture},
       {"contact_force", TaskType::kContactForce},
-      {"contact_velocity", TaskType::kContactVelocity}};
+      {"contact_velocity", TaskType::kContactVelocity},
+      {"angular_momentum", TaskType::kAngularMomentum}};
   bool found = false;
   for (const auto& [name, tt] : kTypes)
     if (type == name) {
@@ -80,7 +81,7 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
         file, join_key(key, "type"),
         "unknown task type '" + type +
             "' (frame_position, frame_orientation, frame_pose, base_pose, com, posture, contact_force, "
-            "contact_velocity)");
+            "contact_velocity, angular_momentum)");
   std::set<std::string> allowed = {"name", "type", "weight", "mask", "kp", "kd", "target"};
   const bool frame_task = t.type == TaskType::kFramePosition || t.type == TaskType::kFrameOrientation ||
                           t.type == TaskType::kFramePose;
@@ -90,12 +91,14 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
   if (hold_task) allowed.insert("hold");
   if (t.type == TaskType::kContactForce) allowed = {"name", "type", "weight", "links", "mode", "target"};
   if (t.type == TaskType::kContactVelocity) allowed = {"name", "type", "weight", "links", "kp"};
+  if (t.type == TaskType::kAngularMomentum) allowed = {"name", "type", "weight", "mask", "kd", "target"};
   check_keys(n, file, key, allowed);
 
   switch (t.type) {
     case TaskType::kFramePosition:
     case TaskType::kFrameOrientation:
     case TaskType::kCom:
+    case TaskType::kAngularMomentum:
       t.dim = 3;
       break;
     case TaskType::kFramePose:
@@ -212,6 +215,10 @@ TaskSpec parse_task(const YAML::Node& n, const std::string& file, const std::str
       } else if (q) {
         t.initial.joints_q = read_vector(q, file, join_key(tk, "q"), na);
       }
+    } else if (t.type == TaskType::kAngularMomentum) {
+      check_keys(tg, file, tk, {"momentum", "weight_scale"});
+      if (tg["momentum"])
+        t.initial.velocity.tail<3>() = read_vec3(tg["momentum"], file, join_key(tk, "momentum"));
     } else if (t.type == TaskType::kContactForce) {
       check_keys(tg, file, tk, {"force", "weight_scale"});
       const YAML::Node f = require(tg, file, tk, "force");

@@ -27,6 +27,8 @@ const char* to_string(TaskType t) noexcept {
       return "contact_force";
     case TaskType::kContactVelocity:
       return "contact_velocity";
+    case TaskType::kAngularMomentum:
+      return "angular_momentum";
   }
   return "?";
 }
@@ -131,6 +133,7 @@ Controller::Controller(std::shared_ptr<const dynamics::Model> model, contact::En
   for (const TaskSpec& t : tasks_) {
     task_row_.push_back(m_task_);
     m_task_ += t.dim;
+    has_momentum_task_ |= t.type == TaskType::kAngularMomentum;
   }
   m_limit_ = settings_.joint_limits ? na_ : 0;
   m_ = m_task_ + m_limit_;
@@ -362,6 +365,7 @@ void Controller::hold(const State& state, Targets& targets) noexcept {
         break;
       case TaskType::kContactForce:
       case TaskType::kContactVelocity:
+      case TaskType::kAngularMomentum:  // its target (a momentum) is not a pose to hold
         break;
     }
   }
@@ -430,6 +434,14 @@ void Controller::build_tasks(const State& s, const Targets& targets) noexcept {
       case TaskType::kPosture: {
         J.setZero();
         for (int j = 0; j < na_; ++j) J(j, off_v + j) = 1.0;
+        break;
+      }
+      case TaskType::kAngularMomentum: {
+        J = d.Ag;
+        Jv.head<3>().noalias() = d.Ag * s.v;
+        drift.head<3>() = dynamics::centroidal_angular_momentum_drift(M, d);
+        vdes.head<3>() = vdes.tail<3>();  // the target momentum and its rate sit in the angular slots
+        aff.head<3>() = aff.tail<3>();
         break;
       }
       case TaskType::kContactForce:
@@ -655,8 +667,8 @@ StepStatus Controller::step(const State& measured, const Targets& targets, Comma
   if (settings_.regularize_to_gravity) {
     solver_.problem.lambda_a_ref = d.g.tail(na_) * dt;
   }
-  dynamics::com_jacobian(M, d, q_);
-  dynamics::compute_joint_jacobians(M, d, q_);
+  dynamics::com_jacobian(M, d, q_);  // runs compute_joint_jacobians(q)
+  if (has_momentum_task_) dynamics::centroidal_angular_momentum_matrix(M, d, q_);
   // Last: leaves data.v and data.a (with a = 0) for the drift terms J̇v.
   tmp_nv_.setZero();
   dynamics::forward_kinematics(M, d, q_, s.v, tmp_nv_);

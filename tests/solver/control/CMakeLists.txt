@@ -3,3 +3,4 @@ ciid_add_test(NAME test_controller_measured_state SOURCES measured_state_test.cp
 ciid_add_test(NAME test_controller_gap_stabilization SOURCES gap_stabilization_test.cpp LIBS ciid::solver ALLOC_COUNTER)
 ciid_add_test(NAME test_controller_contact_velocity SOURCES contact_velocity_test.cpp LIBS ciid::solver ALLOC_COUNTER)
 ciid_add_test(NAME test_controller_rest_hold SOURCES rest_hold_test.cpp LIBS ciid::solver ALLOC_COUNTER)
+ciid_add_test(NAME test_controller_angular_momentum SOURCES angular_momentum_test.cpp LIBS ciid::solver)

@@ -26,6 +26,7 @@ enum class TaskKind : std::uint32_t {
   kPosture = 6,
   kContactForce = 7,
   kContactVelocity = 8,
+  kAngularMomentum = 9,
 };
 
 struct TaskTargetInput {

@@ -241,6 +241,7 @@ class Controller {
   // prev_ids_, for the next tick's gap_observer).
   Eigen::VectorXd gap_, gap_pred_;
   bool have_gap_pred_ = false;
+  bool has_momentum_task_ = false;  // the kinematics stage then also computes data.Ag
 };
 
 }  // namespace ciid::control

@@ -6,7 +6,9 @@
 // except contact-force tasks, whose rows are W^1/2 (S lambda_c - f_des dt) (S sums the impulses
 // of the task's contacts), and contact-velocity tasks, whose rows are W^1/2 (J_c v+ - (0, 0,
 // -kp max(gap, 0))) in each present contact's basis: a stance that does not slide, and a foot
-// hovering within the margin brought down at kp * gap instead of the contact row's gap / dt. 6D rows are
+// hovering within the margin brought down at kp * gap instead of the contact row's gap / dt.
+// Angular-momentum tasks take J = Ag and a_des = ḣ_ff + Kd (h_des − Ag v) (no position error: a
+// momentum has none; the drift is Ȧg v). 6D rows are
 // ordered (linear x y z, angular x y z), world axes, at the frame origin (the dynamics module's
 // LOCAL_WORLD_ALIGNED convention).
 #include <Eigen/Core>
@@ -25,13 +27,15 @@ enum class TaskType {
   kPosture,           // na rows: actuated joint positions
   kContactForce,      // 1 row (normal) or 3 rows (full, world axes): summed impulses on given links
   kContactVelocity,   // 3 rows per contact slot (t1, t2, n): velocity v+ of the given links' contacts
+  kAngularMomentum,   // 3 rows: centroidal angular momentum Ag v+ (about the CoM, world axes)
 };
 const char* to_string(TaskType t) noexcept;
 
 // Per-task target, written by the caller before step(). Which fields are read depends on the type:
 //   position/rotation/velocity/acceleration: frame, base and CoM tasks (6D: velocity = (lin, ang));
 //   joints_q/joints_v/joints_a: posture (na entries);
-//   force: contact force; normal tasks read force.z() as the target normal force [N].
+//   force: contact force; normal tasks read force.z() as the target normal force [N];
+//   velocity.tail<3>() / acceleration.tail<3>(): angular momentum [N m s] and its rate [N m].
 struct TaskTarget {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
