@@ -18,8 +18,9 @@
 //                         library (ciid::sim) in this process, one controller tick then one
 //                         simulator step; deterministic, as fast as the solver allows.
 //   in-process realtime   (--realtime) the same, paced at the controller's period on
-//                         CLOCK_MONOTONIC deadlines; ticks that finish late are counted as
-//                         overruns. The processes run in lockstep only, so --realtime is in process.
+//                         CLOCK_MONOTONIC deadlines; ticks that end after their deadline are
+//                         counted (summary late_ticks). The processes run in lockstep only, so
+//                         --realtime is in process.
 #include <signal.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -935,21 +936,10 @@ void run(const Options& o) {
 
   scenario::Harness h(sc);
   std::string mode = "in-process lockstep";
+  long late_ticks = 0;
   if (o.realtime) {
     mode = "in-process realtime";
-    const long steps = std::lround(sc.duration / h.controller().settings().dt);
-    const long period_ns = std::lround(h.controller().settings().dt * 1e9);
-    timespec next{};
-    clock_gettime(CLOCK_MONOTONIC, &next);
-    for (long k = 0; k < steps; ++k) {
-      h.tick();
-      next.tv_nsec += period_ns;
-      while (next.tv_nsec >= 1'000'000'000L) {
-        next.tv_nsec -= 1'000'000'000L;
-        ++next.tv_sec;
-      }
-      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
-    }
+    late_ticks = h.run_realtime();
   } else {
     h.run();
   }
@@ -961,6 +951,7 @@ void run(const Options& o) {
   h.trace().write_csv(out / "trace.csv");
   nlohmann::json summary = scenario::summarize(sc, h.trace(), mode);
   summary["wall_time_s"] = h.wall_time_s();
+  if (o.realtime) summary["late_ticks"] = late_ticks;  // ticks that ended after their deadline
   summary["note"] = kNote;
   summary["outputs"] = {{"trace", (out / "trace.csv").string()},
                         {"controller_config", sc.controller_file.string()},

@@ -1,5 +1,7 @@
 // The in-process lockstep loop: the controller ticks at the simulator's state, its torques drive
 // one simulator step, and everything both sides saw is recorded in the trace.
+#include <time.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -463,6 +465,31 @@ void Harness::record(double t) {
     T.set(c.tau[static_cast<std::size_t>(j)], cmd_.ok() ? cmd_.tau[j] : 0.0);
   }
   T.commit();
+}
+
+long Harness::run_realtime(std::optional<double> duration) {
+  const double dur = duration.value_or(sc_.duration);
+  const long steps = std::lround(dur / sim_->settings().dt);
+  const long period_ns = std::lround(sim_->settings().dt * 1e9);
+  trace_.reserve(trace_.rows() + static_cast<std::size_t>(steps));
+  const auto t0 = std::chrono::steady_clock::now();
+  timespec next{};
+  clock_gettime(CLOCK_MONOTONIC, &next);
+  long late = 0;
+  for (long k = 0; k < steps; ++k) {
+    tick();
+    next.tv_nsec += period_ns;
+    while (next.tv_nsec >= 1'000'000'000L) {
+      next.tv_nsec -= 1'000'000'000L;
+      ++next.tv_sec;
+    }
+    timespec now{};
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    if (now.tv_sec > next.tv_sec || (now.tv_sec == next.tv_sec && now.tv_nsec > next.tv_nsec)) ++late;
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+  }
+  wall_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return late;
 }
 
 void Harness::run(std::optional<double> duration) {

@@ -17,7 +17,8 @@ add_test(NAME ciid_scenario_cli_bad_key_exits_2
 set_tests_properties(ciid_scenario_cli_bad_key_exits_2 PROPERTIES PASS_REGULAR_EXPRESSION "nosuchkey")
 ciid_add_test(NAME test_scenario_push SOURCES push_test.cpp LIBS ciid::scenario TIMEOUT 300)
 # ciidd + ciid-sim as processes in lockstep (go2_standing_push: constant targets), twice: within
-# bounds and the two daemon traces identical except the wall-clock columns.
+# bounds and the two daemon traces identical except the wall-clock columns. Also the jump with
+# --realtime (in process, paced): the lockstep trace except the wall-clock columns.
 ciid_add_test(NAME test_scenario_processes SOURCES processes_test.cpp LIBS ciid::scenario TIMEOUT 300 RESOURCE_LOCK dds_pid_domain)
 target_compile_definitions(test_scenario_processes PRIVATE CIID_CLI_PATH="$<TARGET_FILE:ciid>")
 add_dependencies(test_scenario_processes ciid ciidd ciid-sim)

@@ -4,8 +4,10 @@
 // run is within its bounds, every metric is computed (none "unavailable"), and two runs give the
 // same daemon trace and the same converted trace except the wall-clock columns. Full durations:
 // sanding 8 s (about 13 s of wall time here), the jump 2 s (about 20 s), the push 2 s.
+// Also `--realtime` (in process, paced at the controller period): the lockstep run tick for tick.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -20,8 +22,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int run(const std::string& scenario, const fs::path& out) {
-  const std::string cmd = std::string(CIID_CLI_PATH) + " scenario " + scenario + " --processes" +
+int run(const std::string& scenario, const fs::path& out, const std::string& mode = "--processes") {
+  const std::string cmd = std::string(CIID_CLI_PATH) + " scenario " + scenario + " " + mode +
                           " --no-plot --quiet --out " + out.string() + " > " + (out.string() + ".log") +
                           " 2>&1";
   const int rc = std::system(cmd.c_str());
@@ -128,6 +130,31 @@ TEST(ScenarioProcesses, Go2PushBetweenCiiddAndCiidSimWithinBoundsAndRepeatable) 
   expect_same_except_wall_clock(a / "daemon_trace.csv", b / "daemon_trace.csv");
   fs::remove_all(a);
   fs::remove_all(b);
+}
+
+// `ciid scenario go2_jumping --realtime`: the same ticks as `--in-process` (lockstep), each
+// started on its 1 ms deadline, so the run takes at least its 2 s and its trace is the lockstep
+// one except the wall-clock columns; the summary counts the ticks that ended late.
+TEST(ScenarioRealtime, PacedJumpIsTheLockstepJumpTickForTick) {
+  const fs::path rt = fs::temp_directory_path() / "ciid_scenario_realtime_jump";
+  const fs::path ls = fs::temp_directory_path() / "ciid_scenario_lockstep_jump";
+  fs::remove_all(rt);
+  fs::remove_all(ls);
+  ASSERT_EQ(run("go2_jumping", rt, "--realtime"), 0) << "see " << rt.string() << ".log";
+  ASSERT_EQ(run("go2_jumping", ls, "--in-process"), 0) << "see " << ls.string() << ".log";
+  const nlohmann::json s = nlohmann::json::parse(std::ifstream(rt / "summary.json"));
+  EXPECT_EQ(s["mode"], "in-process realtime");
+  EXPECT_TRUE(s["passed"].get<bool>()) << s["metrics"].dump(1);
+  EXPECT_GE(s["wall_time_s"].get<double>(), 2.0) << "paced: not faster than the 2 s it simulates";
+  ASSERT_TRUE(s.contains("late_ticks"));
+  EXPECT_GE(s["late_ticks"].get<long>(), 0);
+  EXPECT_LE(s["late_ticks"].get<long>(), 2000);
+  std::printf("realtime jump: wall %.3f s, %ld of 2000 ticks late\n", s["wall_time_s"].get<double>(),
+              s["late_ticks"].get<long>());
+  const nlohmann::json l = nlohmann::json::parse(std::ifstream(ls / "summary.json"));
+  EXPECT_EQ(l["mode"], "in-process lockstep");
+  EXPECT_FALSE(l.contains("late_ticks"));
+  expect_same_except_wall_clock(rt / "trace.csv", ls / "trace.csv");
 }
 
 }  // namespace

@@ -209,6 +209,10 @@ class Harness {
 
   // Runs `duration` seconds (default: the scenario's) of ticks.
   void run(std::optional<double> duration = std::nullopt);
+  // The same ticks paced at the simulator's step on CLOCK_MONOTONIC deadlines (tick k starts no
+  // earlier than k steps after the first). Returns how many ticks ended after their deadline (a
+  // late tick is not skipped: the next ones start at once until the schedule is caught up).
+  long run_realtime(std::optional<double> duration = std::nullopt);
   // One tick: script → controller step at the simulator's state → torques → one simulator step.
   void tick();
 
