@@ -521,10 +521,12 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
       w.rho_r[g] = nrm > 0 ? kRowPenalty * tol.base / nrm : 0;
     }
     auto Kr = w.Kp.topLeftCorner(nu, nu);
-    // Levenberg–Marquardt shift: kept from step to step, lowered after full steps, raised after
-    // short ones or when the factor fails (H indefinite on the rows' null space). The first step
-    // starts a tenth below the previous warm solve's first shift (w.plm): from zero it took ~7
-    // failed factorizations each tick to climb to the ~1e-2 relative a slowly varying piece needs.
+    // Levenberg–Marquardt shift: dropped after a full step (the next factor tries the bare
+    // Hessian, climbing from there if it fails; lowering it tenfold a step instead kept the steps
+    // short near the solution: random nc = 16, 7 -> 5 solves a tick, 114 -> 78 µs, the same optima),
+    // raised after short steps or when the factor fails (H indefinite on the rows' null space). The first
+    // step starts a tenth below the previous warm solve's first shift (w.plm): from zero it took ~7 failed
+    // factorizations each tick to climb to the ~1e-2 relative a slowly varying piece needs.
     double shift = std::max(eps, it == 0 ? 0.1 * w.plm : lm);
     // H + Jcᵀ diag(ρ) Jc once (in pHu, H's own storage: H is not needed again this step); each
     // attempt only adds its shift and factors.
@@ -650,7 +652,7 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
       }
     }
     if (!accepted) return FreeAngles::Failed;
-    lm = tstep >= 1 ? (lm > 1e-6 * tol.base ? lm / 10 : 0.0) : std::max(10 * lm, 1e-6 * tol.base);
+    lm = tstep >= 1 ? 0.0 : std::max(10 * lm, 1e-6 * tol.base);
     nu_v = qn;
   }
   return FreeAngles::Failed;
