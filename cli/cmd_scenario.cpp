@@ -45,6 +45,7 @@
 #include <tuple>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/common/yaml_read.hpp"
 #include "ciid/control/controller.hpp"
 #include "ciid/dynamics/algorithms.hpp"
 #include "ciid/scenario/scenario.hpp"
@@ -589,7 +590,7 @@ MotorKeys daemon_motors(const YAML::Node& d) {
 }
 MotorKeys bus_file_motors(const fs::path& f) {
   MotorKeys k;
-  const YAML::Node root = YAML::LoadFile(f.string());
+  const YAML::Node root = ciid::detail::load_yaml_file(f.string());
   for (const auto& b : root["buses"])
     for (const auto& m : b["motors"])
       k.emplace_back(m["joint"].as<std::string>(), b["interface"].as<std::string>(), m["id"].as<unsigned>());
@@ -644,7 +645,7 @@ fs::path can_controller_file(YAML::Node& d, const fs::path& dtemplate, const fs:
   const std::string f = dtemplate.string();
   if (!set.IsMap())
     throw ConfigError(f, "scenario_controller_set", "expected a map of dotted keys to values");
-  YAML::Node ctrl = YAML::LoadFile(controller.string());
+  YAML::Node ctrl = ciid::detail::load_yaml_file(controller.string());
   for (const auto& kv : set) {
     const std::string key = kv.first.as<std::string>();
     const std::string where = "scenario_controller_set." + key;
@@ -691,7 +692,7 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
     throw ConfigError(sc.file.string(), "daemon.file",
                       "needed to run the processes (a ciidd lockstep config)");
   const fs::path dtemplate = can ? can_daemon_template(sc, o.can_daemon) : sc.daemon_template;
-  YAML::Node d = YAML::LoadFile(dtemplate.string());
+  YAML::Node d = ciid::detail::load_yaml_file(dtemplate.string());
   if (can && (!d["io"] || !d["io"]["mode"] || d["io"]["mode"].as<std::string>() != "can"))
     throw ConfigError(dtemplate.string(), "io.mode", "--can needs a daemon config with io.mode can");
   const fs::path base = dtemplate.parent_path();
@@ -730,7 +731,7 @@ nlohmann::json run_processes(const scenario::Scenario& sc, const fs::path& out, 
   fs::path buses;
   if (can) {
     buses = o.can_buses.empty() ? find_bus_layout(d, dtemplate) : fs::absolute(o.can_buses);
-    YAML::Node scene = YAML::LoadFile(scene_file.string());
+    YAML::Node scene = ciid::detail::load_yaml_file(scene_file.string());
     scene["interfaces"]["can"]["config"] = buses.string();
     scene["interfaces"]["can"]["poll_us"] = 100;
     scene["interfaces"]["dds"]["base_state"] = true;

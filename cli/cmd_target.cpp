@@ -22,6 +22,7 @@
 #include <thread>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/common/yaml_read.hpp"
 #include "command_registry.hpp"
 #include "transport_common.hpp"
 
@@ -181,13 +182,7 @@ msg::TaskTargets targets_from_yaml(const YAML::Node& list, const std::string& fi
   return out;
 }
 
-YAML::Node load(const std::string& file) {
-  try {
-    return YAML::LoadFile(file);
-  } catch (const YAML::Exception& e) {
-    throw ciid::ConfigError(file, "", std::string("cannot read YAML: ") + e.what());
-  }
-}
+YAML::Node load(const std::string& file) { return ciid::detail::load_yaml_file(file); }
 
 void check(const msg::TaskTargets& t, const std::string& source) {
   if (const auto why = tr::validate(t, tr::Limits{}); why != tr::Reject::none)

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/common/yaml_read.hpp"
 #include "ciid/daemon/core.hpp"
 
 namespace ciid::daemon {
@@ -458,15 +459,7 @@ DaemonConfig parse_config(const YAML::Node& root, const std::filesystem::path& f
 }
 
 DaemonConfig load_config(const std::filesystem::path& file, const std::vector<std::string>& overrides) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(file.string(), "", "cannot open file");
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(file.string(), "",
-                      "YAML syntax error at line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
+  YAML::Node root = ciid::detail::load_yaml_file(file.string());
   if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
   std::vector<std::string> keys;
   for (const auto& o : overrides) {

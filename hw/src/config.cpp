@@ -8,6 +8,7 @@
 #include <set>
 
 #include "ciid/common/config_error.hpp"
+#include "ciid/common/yaml_read.hpp"
 
 namespace ciid::hw {
 
@@ -92,23 +93,11 @@ void read_models(const YAML::Node& node, const std::string& file, Models& out) {
 
 HwConfig load_hw_config(const std::filesystem::path& path) {
   const std::string file = path.string();
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(file, "", "cannot open file");
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(file, "", std::string("not valid YAML: ") + e.what());
-  }
+  const YAML::Node root = ciid::detail::load_yaml_file(file);
   Models models;
   if (const YAML::Node f = root["motor_models_file"]) {
     const auto models_path = path.parent_path() / get<std::string>(f, file, "motor_models_file");
-    YAML::Node mroot;
-    try {
-      mroot = YAML::LoadFile(models_path.string());
-    } catch (const YAML::Exception& e) {
-      throw ConfigError(file, "motor_models_file", "cannot read " + models_path.string() + ": " + e.what());
-    }
+    const YAML::Node mroot = ciid::detail::load_yaml_file(models_path.string());  // its errors name that file
     if (!mroot["motor_models"]) throw ConfigError(models_path.string(), "motor_models", "missing");
     read_models(mroot["motor_models"], models_path.string(), models);
   }

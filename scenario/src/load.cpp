@@ -234,15 +234,7 @@ YAML::Node parse_value(const std::string& text, const std::string& file, const s
   }
 }
 
-YAML::Node load_yaml(const fs::path& p) {
-  try {
-    return YAML::LoadFile(p.string());
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(p.string(), "", "cannot read file");
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(p.string(), "line " + std::to_string(e.mark.line + 1), "YAML syntax error: " + e.msg);
-  }
-}
+YAML::Node load_yaml(const fs::path& p) { return ciid::detail::load_yaml_file(p.string()); }
 
 void write_yaml(const fs::path& p, const YAML::Node& n, const std::string& comment) {
   std::ofstream out(p);

@@ -159,13 +159,7 @@ Scene load_scene(const std::filesystem::path& file, const std::vector<std::strin
   const std::string f = str(file);
   Scene sc;
   sc.file = file;
-  try {
-    sc.root = YAML::LoadFile(f);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(f, "", "cannot read file");
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(f, "", std::string("YAML syntax: ") + e.what());
-  }
+  sc.root = ciid::detail::load_yaml_file(f);
   if (!sc.root.IsMap()) throw ConfigError(f, "", "a scene is a YAML map");
   apply_overrides(sc.root, overrides, f);
   substitute(sc.root, sc.root["parameters"], f, "");

@@ -22,6 +22,9 @@ if(TARGET ciidd AND TARGET ciid-sim AND TARGET ciid AND TARGET ciid::sim)
   gtest_discover_tests(test_integration_realtime_dds DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE
                        RESOURCE_LOCK dds_pid_domain)
 
+  # Every YAML config reader's error for a missing file and a syntax error (one loader).
+  ciid_add_test(NAME test_integration_yaml_errors SOURCES yaml_errors_test.cpp LIBS ciid::daemon ciid::sim ciid::scenario)
+
   # The CAN data path (MIT encoding, reply lag) in one process on the host: no vcan needed.
   ciid_add_test(NAME test_integration_can_path SOURCES can_path_test.cpp LIBS ciid::daemon ciid::sim ciid::scenario TIMEOUT 600)
   target_compile_definitions(test_integration_can_path PRIVATE CIID_CLI_PATH="$<TARGET_FILE:ciid>")

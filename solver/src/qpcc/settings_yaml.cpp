@@ -84,14 +84,7 @@ void apply_settings_yaml(const YAML::Node& map, Settings& s, const std::string& 
 Settings read_settings_yaml(const std::string& path) {
   Settings s;
   if (std::filesystem::is_directory(path)) throw ConfigError(path, "", "is a directory, not a settings file");
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw ConfigError(path, "", "cannot open file");
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(path, "", std::string("not valid YAML: ") + e.what());
-  }
+  const YAML::Node root = ciid::detail::load_yaml_file(path);
   if (root.IsNull()) return s;
   apply_settings_yaml(root, s, path, "");
   return s;

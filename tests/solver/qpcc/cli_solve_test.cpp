@@ -553,7 +553,7 @@ TEST_F(CliSolve, UnreadableFilesAreRejectedNamingTheFile) {
       {"--problem '" + good + "' --settings '" + write("z.yaml", std::string("max_iter: 0\n")) + "'",
        (dir_ / "z.yaml").string(), "max_iter: must be > 0"},
       {"--problem '" + good + "' --settings '" + write("y.yaml", std::string("max_iter: [1\n")) + "'",
-       (dir_ / "y.yaml").string(), "not valid YAML"},
+       (dir_ / "y.yaml").string(), "line 2: YAML syntax error: end of sequence flow not found"},
       {"--problem '" + good + "' --settings '" +
            write("e.yaml", std::string("polish: false\nexplore_cold: true\n")) + "'",
        (dir_ / "e.yaml").string(), "explore_cold: the neighbourhood search needs polish: true"},

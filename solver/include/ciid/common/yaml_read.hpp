@@ -95,7 +95,8 @@ inline Eigen::Vector3d read_vec3(const YAML::Node& v, const std::string& file, c
   return read_vector(v, file, key, 3);
 }
 
-// Reads a whole file; a missing file or a YAML syntax error becomes a ConfigError with the line.
+// Reads a whole file: the one YAML loader of every config reader, so a missing file or a syntax
+// error reads the same everywhere: "FILE: cannot open file", "FILE: line N: YAML syntax error: ...".
 inline YAML::Node load_yaml_file(const std::string& path) {
   try {
     return YAML::LoadFile(path);
@@ -103,6 +104,8 @@ inline YAML::Node load_yaml_file(const std::string& path) {
     throw ConfigError(path, "", "cannot open file");
   } catch (const YAML::ParserException& e) {
     throw ConfigError(path, "line " + std::to_string(e.mark.line + 1), "YAML syntax error: " + e.msg);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(path, "", std::string("not valid YAML: ") + e.what());
   }
 }
 
