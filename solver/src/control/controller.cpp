@@ -668,7 +668,7 @@ StepStatus Controller::step(const State& measured, const Targets& targets, Comma
     solver_.problem.lambda_a_ref = d.g.tail(na_) * dt;
   }
   dynamics::com_jacobian(M, d, q_);  // runs compute_joint_jacobians(q)
-  if (has_momentum_task_) dynamics::centroidal_angular_momentum_matrix(M, d, q_);
+  if (has_momentum_task_) dynamics::centroidal_angular_momentum_matrix(M, d);  // on com_jacobian's kinematics
   // Last: leaves data.v and data.a (with a = 0) for the drift terms J̇v.
   tmp_nv_.setZero();
   dynamics::forward_kinematics(M, d, q_, s.v, tmp_nv_);

@@ -487,6 +487,10 @@ const Matrix3Xd& com_jacobian(const Model& model, Data& data, const ConstVecRef&
 
 const Matrix3Xd& centroidal_angular_momentum_matrix(const Model& model, Data& data, const ConstVecRef& q) {
   compute_joint_jacobians(model, data, q);
+  return centroidal_angular_momentum_matrix(model, data);
+}
+
+const Matrix3Xd& centroidal_angular_momentum_matrix(const Model& model, Data& data) {
   const int n = model.nbodies();
   // Subtree inertias in world axes about the world origin, where data.J's columns are expressed:
   // a column's momentum is then Ysub * S, with no transform per column.

@@ -248,6 +248,8 @@ TEST_P(Dynamics, CentroidalAngularMomentumIsTheSumOverBodiesAndItsDriftMatchesFi
     const Eigen::VectorXd q = random_configuration(model, rng), v = random_vector(model.nv, rng, 2.0);
     const Matrix3Xd Ag = centroidal_angular_momentum_matrix(model, data, q);
     EXPECT_LT((data.com - center_of_mass(model, dp, q)).norm(), 1e-14);
+    compute_joint_jacobians(model, dm, q);  // the overload on kinematics already computed
+    EXPECT_EQ(centroidal_angular_momentum_matrix(model, dm), Ag);
     // Σ_b m_b (c_b − c) × ċ_b + R_b I_b R_bᵀ ω_b, from each body's own velocity.
     forward_kinematics(model, dp, q, v);
     Vector3d L = Vector3d::Zero();
@@ -337,6 +339,7 @@ TEST_P(Dynamics, AlgorithmsDoNotAllocate) {
     sink += center_of_mass(model, data, q).sum();
     sink += com_jacobian(model, data, q).sum();
     sink += centroidal_angular_momentum_matrix(model, data, q).sum();
+    sink += centroidal_angular_momentum_matrix(model, data).sum();
     forward_kinematics(model, data, q, v, a);
     sink += centroidal_angular_momentum_drift(model, data).sum();
     sink += kinetic_energy(model, data, q, v) + potential_energy(model, data, q);

@@ -70,6 +70,9 @@ const Matrix3Xd& com_jacobian(const Model& model, Data& data, const ConstVecRef&
 // mass, world axes (the angular rows of Orin and Goswami's centroidal momentum matrix). 3 x nv.
 // Runs compute_joint_jacobians(q); also sets data.com. -> data.Ag
 const Matrix3Xd& centroidal_angular_momentum_matrix(const Model& model, Data& data, const ConstVecRef& q);
+// The same from the kinematics already in data (after compute_joint_jacobians(q), e.g. by
+// com_jacobian): no second kinematics pass.
+const Matrix3Xd& centroidal_angular_momentum_matrix(const Model& model, Data& data);
 // Its drift Ȧg v (dL/dt at zero generalized acceleration), after forward_kinematics(q, v, 0) and
 // data.com of the same q (e.g. centroidal_angular_momentum_matrix).
 Vector3d centroidal_angular_momentum_drift(const Model& model, const Data& data);
