@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -65,6 +66,54 @@ void report_cold(const char* name, Eigen::Index nc, bool patch, bool polish, int
   }
   std::printf("%-22s cold solved %3d/%d  time us: median %8.1f max %8.1f\n", name, solved, count, pct(t, 0.5),
               *std::max_element(t.begin(), t.end()));
+}
+
+// A real-time daemon's view (Settings::time_limit_us): 20 problems, each solved cold and then on 50
+// warm ticks of its slowly varying sequence, every solve limited. Counts the solves that end
+// Solved and those stopped at the limit, the longest solve (the limit plus the last step's
+// overshoot), and how many ticks a problem needed before its first Solved (limited solves go on
+// from each other, so a cold solve that needs several budgets gets them).
+void report_time_limited(const char* name, Eigen::Index nc, bool patch, double limit_us, int count = 20,
+                         int ticks = 50) {
+  int solved = 0, limited = 0, other = 0, never = 0;
+  double longest = 0;
+  std::vector<double> first;
+  for (int seed = 0; seed < count; ++seed) {
+    std::mt19937 rng(static_cast<unsigned>(1234 + seed));
+    const Problem p = patch ? test::patch_problem(rng, nc) : test::random_problem(rng, 12, nc, 18, true);
+    Solver solver(p.dims());
+    solver.problem = p;
+    solver.settings.time_limit_us = limit_us;
+    int first_solved = -1;
+    for (int k = 0; k <= ticks; ++k) {
+      if (k > 0) {  // the bench's sequence (make_sequence), tick k - 1
+        solver.problem.b = p.b * (1 + 0.02 * std::sin(0.01 * (k - 1)));
+        solver.problem.g = p.g;
+        solver.problem.g.array() += 0.005 * std::sin(0.02 * (k - 1));
+      }
+      const Status st = solver.solve();
+      solved += st == Status::Solved;
+      limited += st == Status::TimeLimit;
+      other += st != Status::Solved && st != Status::TimeLimit;
+      longest = std::max(longest, solver.results.solve_time_us);
+      if (st == Status::Solved && first_solved < 0) first_solved = k;
+    }
+    if (first_solved < 0) {
+      ++never;
+    } else {
+      first.push_back(first_solved);
+    }
+  }
+  const int total = count * (ticks + 1);
+  std::printf(
+      "%-22s time limit %4s us: solved %4d/%d, at the limit %4d, other %d; longest %7.1f us; first solved "
+      "at tick: median %s max %s, never %d/%d\n",
+      name, limit_us > 0 ? std::to_string(static_cast<int>(limit_us)).c_str() : "none", solved, total,
+      limited, other, longest,
+      first.empty() ? "-" : std::to_string(static_cast<int>(pct(first, 0.5))).c_str(),
+      first.empty() ? "-"
+                    : std::to_string(static_cast<int>(*std::max_element(first.begin(), first.end()))).c_str(),
+      never, count);
 }
 
 void report(const char* name, Eigen::Index na, Eigen::Index nc, Eigen::Index m, bool warm, int ticks = 500,
@@ -163,6 +212,18 @@ int main(int argc, char** argv) {
         std::snprintf(name, sizeof name, "%s nc=%d", patch ? "4 feet" : "random", nc);
         report_cold(name, nc, patch, g_polish);
       }
+    }
+    if (polish) {
+      std::printf(
+          "\nTime limit (a real-time daemon's setting): 20 problems per size, cold then 50 warm ticks\n");
+      for (bool patch : {false, true}) {
+        for (int nc : {4, 8, 16}) {
+          char name[40];
+          std::snprintf(name, sizeof name, "%s nc=%d", patch ? "4 feet" : "random", nc);
+          report_time_limited(name, nc, patch, 500);
+        }
+      }
+      report_time_limited("random nc=16", 16, false, 0);  // the same without a limit, for comparison
     }
   }
   benchmark::Initialize(&argc, argv);

@@ -45,6 +45,11 @@ motors:
 controller:
   type: qpcc
   file: ../controllers/go2_standing_daemon.yaml   # tasks, gains, solver, URDF, environment
+  # The solve's wall-clock budget per tick (µs; both solves of a tick with joint-limit rows share
+  # it). A solve stopped there sends its last iterate (not_converged: use) and the next tick goes
+  # on from it (docs/qpcc.md, "Time limit"). Warm Go2 ticks take ~10 µs; a cold one (the first
+  # tick, after a reset) up to ~2 ms. Lockstep configs leave it at 0: their runs must repeat.
+  solver: {time_limit_us: 500}
   kp: 0                   # joint PD around the measured state: 0 = pure feed-forward torque
   kd: 0
 safety:

@@ -95,6 +95,11 @@ struct SimIo final : RobotIo {
   }
 };
 
+std::vector<std::string> without_time_limit(std::vector<std::string> overrides) {
+  overrides.insert(overrides.begin(), "controller.solver.time_limit_us=0");
+  return overrides;
+}
+
 struct Rig {
   DaemonConfig cfg;
   std::unique_ptr<QpccController> ctrl;
@@ -105,9 +110,11 @@ struct Rig {
   std::int64_t now = 0;
   double z_target = 0;
 
-  // overrides: --set key=value of the shipped go2_qpcc.yaml.
+  // overrides: --set key=value of the shipped go2_qpcc.yaml, after one of the rig's own: no
+  // solver time limit (the shipped 500 µs would make these tests' outcomes depend on the machine's
+  // load; the time limit's own test sets one).
   explicit Rig(const std::vector<std::string>& overrides = {})
-      : cfg(load_config(test::config_path("daemon/go2_qpcc.yaml"), overrides)),
+      : cfg(load_config(test::config_path("daemon/go2_qpcc.yaml"), without_time_limit(overrides))),
         ctrl(QpccController::from_config(cfg)) {
     // Start standing: the posture target of the controller, feet (r = 0.022) touching z = 0.
     const control::Controller& c = ctrl->controller();
@@ -452,6 +459,44 @@ TEST(DaemonQpcc, NotConvergedSolvesAreUsedOrHeldAsConfigured) {
   EXPECT_GE(r.ctrl->not_converged_held(), n);
   EXPECT_EQ(r.ctrl->failures(), r.ctrl->not_converged_held());
   for (const auto& c : r.core->last_command()) EXPECT_EQ(c.tau, 0.0);  // damping: no feed-forward
+}
+
+void expect_sane(const Rig& r, int k);
+
+// The shipped real-time config limits the solve per tick (lockstep ones do not: their runs must
+// repeat). With a limit already past at the first check (1 ns), every solve of a tick stops after
+// one iteration: the tick is not converged, sends the iterate's torques (in the box and the cones,
+// finite, within the motors' limits) and stays active, and the next tick's solve goes on from it.
+TEST(DaemonQpcc, TimeLimitedTicksSendTheIterateAndStayActive) {
+  EXPECT_EQ(QpccController::from_config(load_config(test::config_path("daemon/go2_qpcc.yaml")))
+                ->controller()
+                .settings()
+                .solver.time_limit_us,
+            500.0);
+  for (const char* name : {"daemon/go2_qpcc_lockstep.yaml", "daemon/go2_qpcc_lockstep_vcan.yaml"})
+    EXPECT_EQ(QpccController::from_config(load_config(test::config_path(name)))
+                  ->controller()
+                  .settings()
+                  .solver.time_limit_us,
+              0.0)
+        << name;
+
+  Rig r({"controller.solver.time_limit_us=0.001"});
+  ASSERT_NO_FATAL_FAILURE(r.activate());
+  for (int k = 0; k < 50; ++k) {
+    ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    r.tick();
+    ASSERT_EQ(r.core->mode(), Mode::kActive) << k;
+    ASSERT_NO_FATAL_FAILURE(expect_sane(r, k));
+    const control::Diagnostics& d = r.ctrl->last_command().diagnostics;
+    ASSERT_EQ(d.solver_status, qpcc::Status::TimeLimit) << k;
+    EXPECT_EQ(d.status, control::StepStatus::kNotConverged) << k;
+    EXPECT_EQ(d.iterations, d.solves) << "one iteration per solve, tick " << k;
+  }
+  EXPECT_EQ(r.ctrl->failures(), 0u);
+  double sent = 0;
+  for (const auto& c : r.core->last_command()) sent = std::max(sent, std::abs(c.tau));
+  EXPECT_GT(sent, 0.1);
 }
 
 // Every command the filter let out is within the motor's limits and finite; the simulator too.

@@ -557,6 +557,9 @@ void Controller::remap_warm_start() noexcept {
   bool same = n == prev_count_;
   for (int i = 0; same && i < n; ++i) same = contacts_[i].id == prev_ids_[static_cast<std::size_t>(i)];
   if (w.warm_valid && !same) {
+    // A solve stopped by its time limit is not gone on with across a change of contacts: its
+    // kept outer-loop state (multipliers, where the inner loop was) is by slot.
+    w.resume = false;
     ws_xhat_ = w.xhat;
     ws_y_ = w.y;
     ws_shat_ = w.shat;
@@ -759,7 +762,14 @@ StepStatus Controller::step(const State& measured, const Targets& targets, Comma
   if (m_limit_ > 0 &&
       (st == qpcc::Status::Solved || st == qpcc::Status::MaxIterations || st == qpcc::Status::TimeLimit)) {
     if (limit_rows(s)) {
+      // The time limit is the tick's: the second solve gets what the first left, and at least a
+      // tenth of it (the joint-limit rows must be solved for, even after a first solve that
+      // spent it all; it goes on from that one's iterate).
+      const double budget = solver_.settings.time_limit_us;
+      if (budget > 0)
+        solver_.settings.time_limit_us = std::max(budget - solver_.results.solve_time_us, 0.1 * budget);
       st = solver_.solve();
+      solver_.settings.time_limit_us = budget;
       diag.solves = 2;
       diag.iterations += solver_.results.iterations_inner;
       diag.outer_iterations += solver_.results.iterations_outer;

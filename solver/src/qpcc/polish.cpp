@@ -53,6 +53,11 @@ std::size_t uz(Index i) { return static_cast<std::size_t>(i); }
 bool bounded_below(double lo) { return lo > -1e30; }
 bool bounded_above(double hi) { return hi < 1e30; }
 
+// A polish attempt stops at its solve budget or at the solve's wall-clock deadline.
+bool budget_spent(const Settings& st, const Workspace& w, int solves) noexcept {
+  return solves >= st.polish_max_solves || past_deadline(w);
+}
+
 // Writes the active rows of the guess into w.R, w.rr and returns their count; records which rows
 // are velocity rows (w.pgrow, w.pgn.size() untouched) and, for the others, the column each one
 // eliminates (w.ppivot), with the elimination x = px0 + Z z (w.pzi, w.pzs, w.px0, w.pzprim).
@@ -417,7 +422,7 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
   double cmax = eval_at(u);
   double lm = 0;
   for (int it = 0; it < kMaxNewton; ++it) {
-    if (solves >= st.polish_max_solves) return FreeAngles::Failed;
+    if (budget_spent(st, w, solves)) return FreeAngles::Failed;
     // J = ∂x/∂u.
     auto J = w.pJ.leftCols(nu);
     J.setZero();
@@ -612,6 +617,8 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
     };
     const double phi_tol = 1e-12 * (1 + std::abs(phi0));
     for (int ls = 0; ls < 24; ++ls, tstep *= 0.5) {
+      // Trials are not counted as solves, but with their corrections they cost several.
+      if (past_deadline(w)) return FreeAngles::Failed;
       double phi = trial(tstep);
       double tcross = 2;
       Index jcross = -1;
@@ -944,7 +951,7 @@ bool fd_angle_hessian(const Problem& p, const Settings& st, Workspace& w, const 
       w.pH(a, a) = 1;
       continue;
     }
-    if (solves >= st.polish_max_solves) return false;
+    if (budget_spent(st, w, solves)) return false;
     w.ptheta[a] = w.ptheta0[a] + kAngleStep;
     w.px_prev = w.px_save;
     if (!evaluate(p, w, tol, solves)) return false;  // (w.ptheta left as it is, as before)
@@ -1044,7 +1051,7 @@ bool newton_search(const Problem& p, const Settings& st, Workspace& w, const Tol
   if (w.pflat) return false;
   double t = 1;
   for (int ls = 0; ls < tries; ++ls, t *= 0.5) {
-    if (solves >= st.polish_max_solves) return false;
+    if (budget_spent(st, w, solves)) return false;
     w.ptheta = w.ptheta0 + t * w.pgrad;
     w.px_prev = w.px_save;
     if (!evaluate(p, w, tol, solves)) return false;
@@ -1084,7 +1091,7 @@ bool angle_newton_step(const Problem& p, const Settings& st, Workspace& w, const
     w.pflat = false;  // else a fresh Hessian's step, which never reports flat
     // No decrease with it: this point's own Hessian, from the base point evaluated again.
     w.pH_keep_valid = false;
-    if (solves >= st.polish_max_solves) return false;
+    if (budget_spent(st, w, solves)) return false;
     w.ptheta = w.ptheta0;
     w.px_prev = w.px_save;
     if (!evaluate(p, w, tol, solves)) return false;
@@ -1154,7 +1161,7 @@ TieStep tied_newton_step(const Problem& p, const Settings& st, Workspace& w, con
   const double slope = w.pgrad0.dot(w.pgrad) - big_m * std::abs(h0);
   double t = 1;
   for (int ls = 0; ls < 8; ++ls, t *= 0.5) {
-    if (solves >= st.polish_max_solves) return TieStep::Failed;
+    if (budget_spent(st, w, solves)) return TieStep::Failed;
     w.ptheta = w.ptheta0 + t * w.pgrad;
     w.px_prev = w.px_save;
     if (!evaluate(p, w, tol, solves)) return TieStep::Failed;
@@ -1305,7 +1312,7 @@ PolishOutcome polish(const Problem& p, const Settings& settings, Workspace& w) n
   w.pH_steps = 0;
   w.pH_quasi = false;
   int early_sticks = static_cast<int>(w.dims.nc);
-  while (out.solves < st.polish_max_solves) {
+  while (!budget_spent(st, w, out.solves)) {
     if (!evaluated) {
       bool ok = evaluate(p, w, tol, out.solves);
       if (!ok && w.pfree_angles && !w.psearch && any_angle(p, w)) {
@@ -1596,7 +1603,7 @@ bool explore(const Problem& p, const Settings& st, Workspace& w, double& f_best,
   // Polishes the guess after it was modified; keeps it when it is better.
   const int budget_end = solves + std::max(0, st.explore_max_solves);
   const auto attempt = [&] {
-    if (solves >= budget_end) return false;
+    if (solves >= budget_end || past_deadline(w)) return false;
     w.polish_valid = true;
     const PolishOutcome po = polish(p, st, w);
     solves += po.solves;

@@ -16,6 +16,11 @@ struct PolishOutcome {
   int solves = 0;
 };
 
+// True once the running solve has passed its wall-clock deadline (Workspace::deadline).
+inline bool past_deadline(const Workspace& w) noexcept {
+  return w.has_deadline && std::chrono::steady_clock::now() >= w.deadline;
+}
+
 // Sets the guess (w.pmodes, w.ptheta, w.pact) from the splitting copies x̂, σ̂ and w.modes.
 void guess_from_iterate(const Problem& p, Workspace& w) noexcept;
 

@@ -79,6 +79,8 @@ void init(const Problem& problem, Workspace& w, Results& r) {
   w.shat.setZero(n3);
   w.y.setZero(n);
   w.ys.setZero(n3);
+  w.resume_y.setZero(n);
+  w.resume_ys.setZero(n3);
   w.E.setZero(d.m, n);
   w.G.setZero(n3, n);
   w.Q0.setZero(n, n);
@@ -142,6 +144,7 @@ void init(const Problem& problem, Workspace& w, Results& r) {
   w.bcorner.assign(static_cast<std::size_t>(d.nc), 0);
   w.initialized = true;
   w.warm_valid = false;
+  w.resume = false;
 
   r = Results{};
   r.lambda_a.setZero(d.na);
@@ -190,6 +193,7 @@ bool check(const Problem& p, const Workspace& w) noexcept {
 void reset_warm_start(Workspace& w) noexcept {
   w.warm_valid = false;
   w.polish_valid = false;
+  w.resume = false;
 }
 
 }  // namespace ciid::qpcc

@@ -88,6 +88,11 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   const auto elapsed_us = [&] {
     return std::chrono::duration<double, std::micro>(clock::now() - t_start).count();
   };
+  // (Beyond ~11 days a limit is none: the time point would overflow.)
+  w.has_deadline = st.time_limit_us > 0 && st.time_limit_us < 1e12;
+  if (w.has_deadline)
+    w.deadline = t_start + std::chrono::duration_cast<clock::duration>(
+                               std::chrono::duration<double, std::micro>(st.time_limit_us));
   r.iterations_inner = 0;
   r.iterations_outer = 0;
   r.factorizations = 0;
@@ -98,6 +103,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   const auto fail = [&](Status s) {
     zero_results(r);
     w.warm_valid = false;
+    w.resume = false;
     w.polish_valid = false;
     r.status = s;
     r.solve_time_us = elapsed_us();
@@ -142,6 +148,9 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   int total = 0, outer = 0;
   const bool warm_entry = st.warm_start && w.warm_valid;
   r.warm_started = warm_entry;
+  // Going on from a solve its time limit stopped (Workspace::resume).
+  const bool resuming = warm_entry && w.resume;
+  w.resume = false;
   if (!warm_entry) {  // a cold solve does not depend on the previous ones
     w.plm = 0;
     w.pH_keep_valid = false;
@@ -227,6 +236,9 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   // A warm start whose active set still holds needs no iteration at all.
   // (Its start, the previous solution, is on the previous tick's NCP set: sliding directions may
   // follow the velocities.)
+  // (Also when resuming, from the unfinished iterate's modes: it solved more ticks than leaving the
+  // budget to the resumed iteration, random nc = 8 under a 500 µs limit 660 against 590 of 1020,
+  // measured before the resume kept the multipliers and the inner loop's place.)
   w.pfree_angles = true;
   if (st.polish && warm_entry && w.polish_valid && try_polish()) return finish(Status::Solved, true);
 
@@ -261,11 +273,15 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
     w.rho_bcl.setOnes();
     w.pen_prof.setOnes();
     w.rho_prof.setOnes();
-  } else {
+  } else if (!resuming) {
     // Keep the iterate, multipliers and mode profile; the BCL raises start over, since penalties
     // ratcheted up by earlier ticks would only make the inner loop stiffer.
     w.pen_bcl.setOnes();
     w.rho_bcl.setOnes();
+  } else {
+    // The multipliers as the stopped iteration had them (finish() moved them to the copies).
+    y = w.resume_y;
+    ys = w.resume_ys;
   }
   const double prof_hi = std::sqrt(std::max(1.0, st.mode_penalty_ratio)), prof_lo = 1 / prof_hi;
   // Recomputes the effective penalties; true when they changed (a refactorization is due).
@@ -314,22 +330,33 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
     for (Index i = 0; i < ns; ++i) m = std::max(m, w.rho_bcl[i]);
     return m;
   };
-  double mu_bcl = st.penalty_increase * max_ratio();
-  double eta_k = st.bcl_eta_init / std::pow(mu_bcl, st.bcl_alpha);
-  double omega_k = st.bcl_omega_init / mu_bcl;
+  const bool resumed = resuming && warm;
+  double mu_bcl = resumed ? w.resume_mu : st.penalty_increase * max_ratio();
+  double eta_k = resumed ? w.resume_eta : st.bcl_eta_init / std::pow(mu_bcl, st.bcl_alpha);
+  double omega_k = resumed ? w.resume_omega : st.bcl_omega_init / mu_bcl;
   const double eps_floor = std::max(st.eps_rel, 1e-15);
 
   Status status = Status::MaxIterations;
   bool stop = false;
   // Polish attempts from the iterate once its active set has been stable for a while.
-  int stable = 0, next_polish = std::max(1, st.polish_stable_iter);
-  bool free_tried = false;
+  int stable = resumed ? w.resume_stable : 0;
+  int next_polish = resumed ? w.resume_next_polish : std::max(1, st.polish_stable_iter);
+  bool free_tried = resumed && w.resume_free_tried;
+  // Where a stop at the time limit left the inner loop (0: before an outer iteration).
+  int resume_inner = resumed ? w.resume_inner : 0;
+  double dscale = 0;
+  int inner = 0;
   while (!stop) {
     // Scale of the gradient terms for the relative inner tolerance (fixed within the inner loop).
-    const double dscale =
-        std::max({inf_norm(w.q0), inf_norm(y),
-                  inf_norm(ys) * (w.G.size() > 0 ? w.G.cwiseAbs().maxCoeff() : 0.0), 1e-300});
-    int inner = 0;
+    if (resume_inner > 0) {
+      dscale = w.resume_dscale;
+      inner = resume_inner;
+      resume_inner = 0;
+    } else {
+      dscale = std::max({inf_norm(w.q0), inf_norm(y),
+                         inf_norm(ys) * (w.G.size() > 0 ? w.G.cwiseAbs().maxCoeff() : 0.0), 1e-300});
+      inner = 0;
+    }
     for (;;) {
       // (1) Smooth step.
       w.tmp_s = w.rho_v.cwiseProduct(sh - p.g) - ys;
@@ -398,7 +425,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
       }
       if (dual <= omega_k * dscale) break;
       if (inner >= st.max_inner_iter || total >= st.max_iter) break;
-      if (st.time_limit_us > 0 && elapsed_us() > st.time_limit_us) {
+      if (detail::past_deadline(w)) {
         status = Status::TimeLimit;
         stop = true;
         break;
@@ -456,8 +483,29 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
       eta_k = st.bcl_eta_init / std::pow(mu_bcl, st.bcl_alpha);
       omega_k = st.bcl_omega_init / mu_bcl;
     }
+    // Also between outer iterations: an inner loop may end after one iteration, every time.
+    if (detail::past_deadline(w)) {
+      status = Status::TimeLimit;
+      inner = 0;
+      break;
+    }
   }
 
+  if (status == Status::TimeLimit) {
+    // Everything the next warm solve needs to go on as if this one had not stopped: with the same
+    // problem, a chain of limited solves makes the iterations of one unlimited solve.
+    w.resume = true;
+    w.resume_inner = inner;
+    w.resume_dscale = dscale;
+    w.resume_y = y;
+    w.resume_ys = ys;
+    w.resume_mu = mu_bcl;
+    w.resume_eta = eta_k;
+    w.resume_omega = omega_k;
+    w.resume_stable = stable;
+    w.resume_next_polish = next_polish;
+    w.resume_free_tried = free_tried;
+  }
   return finish(status, false);
 }
 

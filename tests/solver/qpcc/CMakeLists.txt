@@ -1,6 +1,7 @@
 ciid_add_test(NAME test_qpcc_projection SOURCES projection_test.cpp LIBS ciid::solver)
 ciid_add_test(NAME test_qpcc_global SOURCES global_test.cpp LIBS ciid::solver)
 ciid_add_test(NAME test_qpcc_solver SOURCES solver_test.cpp LIBS ciid::solver ALLOC_COUNTER)
+ciid_add_test(NAME test_qpcc_time_limit SOURCES time_limit_test.cpp LIBS ciid::solver ALLOC_COUNTER)
 # Problems the controller wrote (data/), solved at the scenario's tolerance.
 ciid_add_test(NAME test_qpcc_go2_pushed SOURCES go2_pushed_test.cpp LIBS ciid::solver)
 # The problem files (qpcc/problem_json.hpp): round trips, replay, meta.

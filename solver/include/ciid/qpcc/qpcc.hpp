@@ -16,6 +16,7 @@
 // or the free functions init / solve on separate Problem, Workspace, Results objects.
 #include <Eigen/Core>
 
+#include <chrono>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -175,6 +176,18 @@ struct Workspace {
   Dims dims{};
   bool initialized = false;
   bool warm_valid = false;  // previous solve left a usable warm start
+  // The running solve's end (Settings::time_limit_us): the augmented Lagrangian, the polish and the
+  // neighbourhood search stop there. has_deadline is false without a limit.
+  std::chrono::steady_clock::time_point deadline{};
+  bool has_deadline = false;
+  // A solve stopped by its time limit leaves its outer-loop state here, and the next warm solve
+  // goes on from it (penalty raises, BCL tolerances, polish schedule) instead of starting the
+  // schedule over: a solve that needs several ticks' budgets then gets them, one tick at a time.
+  bool resume = false;
+  double resume_mu = 0, resume_eta = 0, resume_omega = 0, resume_dscale = 0;
+  int resume_inner = 0, resume_stable = 0, resume_next_polish = 0;
+  bool resume_free_tried = false;
+  Eigen::VectorXd resume_y, resume_ys;  // the multipliers before the returned copies moved them
   // Splitting copies, multipliers and penalties carried between solves.
   Eigen::VectorXd xhat;  // (λ̂a, λ̂c): na + 3nc
   Eigen::VectorXd shat;  // σ̂: 3nc
