@@ -22,6 +22,7 @@
 #include "ciid/daemon/loop_runner.hpp"
 #include "ciid/daemon/qpcc_controller.hpp"
 #include "ciid/daemon/systemd_notify.hpp"
+#include "ciid/qpcc/qpcc.hpp"
 #if CIID_DAEMON_HAVE_DDS
 #include "ciid/daemon/dds_io.hpp"
 #endif
@@ -104,6 +105,19 @@ std::string status_line(const DaemonCore& core, const LoopRunner& loop) {
        << " major), " << s.thread.involuntary_switches << " involuntary switches";
   os << "; controller failures " << d.controller_failures << ", targets " << d.targets_accepted
      << " accepted " << d.targets_rejected << " rejected";
+  // Solves by outcome (a QPCC controller's; nothing for one that does not solve) and the
+  // controller step's time: a tick stopped at the solver's time limit is counted here.
+  std::uint64_t solves = 0;
+  for (const std::uint64_t c : d.solver_status_ticks) solves += c;
+  if (solves > 0) {
+    os << "; solves " << solves;
+    for (std::size_t i = 0; i < d.solver_status_ticks.size(); ++i)
+      if (d.solver_status_ticks[i] > 0 && i != static_cast<std::size_t>(ciid::qpcc::Status::Solved))
+        os << ", " << ciid::qpcc::to_string(static_cast<ciid::qpcc::Status>(i)) << " "
+           << d.solver_status_ticks[i];
+    os << "; step p50/p99/max " << d.solve_time.p50_ns / 1000 << "/" << d.solve_time.p99_ns / 1000 << "/"
+       << d.solve_time.max_ns / 1000 << " us";
+  }
   return os.str();
 }
 

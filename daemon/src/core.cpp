@@ -127,6 +127,10 @@ void DaemonCore::publish_report(const ControllerReport& rep) noexcept {
   solve_hist_.record(static_cast<std::int64_t>(rep.solve_time_us * 1e3));
   rep_status_.store(rep.status, r);
   rep_solver_.store(rep.solver_status, r);
+  if (rep.solver_status < kSolverStatusSlots) {
+    auto& count = status_ticks_[rep.solver_status];
+    count.store(count.load(r) + 1, r);  // one writer: no read-modify-write needed
+  }
   rep_inner_.store(rep.inner_iterations, r);
   rep_outer_.store(rep.outer_iterations, r);
   rep_nc_.store(rep.n_contacts, r);
@@ -179,6 +183,7 @@ CoreDiagnostics DaemonCore::diagnostics() const noexcept {
     for (std::size_t a = 0; a < 3; ++a) s.contact_impulse[k][a] = rep_impulse_[k][a].load(r);
   }
   d.solve_time = solve_hist_.summary();
+  for (std::size_t i = 0; i < kSolverStatusSlots; ++i) d.solver_status_ticks[i] = status_ticks_[i].load(r);
   d.state_age = state_age_hist_.summary();
   return d;
 }

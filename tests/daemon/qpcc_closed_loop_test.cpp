@@ -497,6 +497,10 @@ TEST(DaemonQpcc, TimeLimitedTicksSendTheIterateAndStayActive) {
   double sent = 0;
   for (const auto& c : r.core->last_command()) sent = std::max(sent, std::abs(c.tau));
   EXPECT_GT(sent, 0.1);
+  // Counted by outcome in the diagnostics (ciidd's status line shows them).
+  const CoreDiagnostics diag = r.core->diagnostics();
+  EXPECT_GE(diag.solver_status_ticks[static_cast<std::size_t>(qpcc::Status::TimeLimit)], 50u);
+  EXPECT_EQ(diag.solver_status_ticks[static_cast<std::size_t>(qpcc::Status::Solved)], 0u);
 }
 
 // Every command the filter let out is within the motor's limits and finite; the simulator too.

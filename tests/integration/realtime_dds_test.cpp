@@ -49,6 +49,18 @@ TEST(RealtimeDds, Go2StandsThirtySecondsAndTheLoopHoldsOneKilohertzOnAverage) {
   EXPECT_NE(rlog.find("from a best-effort (real-time) trace"), std::string::npos) << rlog;
   EXPECT_NE(dlog.find("trace (best effort): "), std::string::npos) << dlog;
   EXPECT_NE(dlog.find("controller failures 0,"), std::string::npos) << dlog;
+  // The solves by outcome: the shipped config's 500 µs time limit stops a solve now and then on a
+  // loaded machine (its tick then sends the iterate); counted, not bounded here.
+  const std::size_t solves_at = dlog.rfind("; solves ");
+  ASSERT_NE(solves_at, std::string::npos) << dlog;
+  const std::size_t limited_at = dlog.find("time_limit ", solves_at);
+  const std::size_t line_end = dlog.find('\n', solves_at);
+  const std::string limited =
+      limited_at < line_end
+          ? dlog.substr(limited_at + 11, dlog.find_first_of(",;\n", limited_at) - limited_at - 11)
+          : "0";
+  RecordProperty("solves_at_time_limit", limited);
+  std::printf("solves stopped at the time limit: %s\n", limited.c_str());
   const realtime::Figures f = realtime::parse_status(dlog);
   ASSERT_TRUE(f.parsed) << dlog;
 

@@ -84,7 +84,7 @@ inline Pair start(const Options& o) {
   if (o.can) {
     // The lockstep vcan config, in real time, with the real-time settings of go2_qpcc.yaml.
     for (const char* s : {"lockstep.enabled=false", "lockstep.trace_readers=0", "loop.priority=80",
-                          "loop.cpu=1", "loop.lock_memory=true"}) {
+                          "loop.cpu=1", "loop.lock_memory=true", "controller.solver.time_limit_us=500"}) {
       dargs.push_back("--set");
       dargs.push_back(s);
     }

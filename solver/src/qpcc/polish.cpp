@@ -538,7 +538,8 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
     w.Rs.topLeftCorner(ng, nu) = w.rho_r.head(ng).cwiseSqrt().asDiagonal() * Jc;
     H.noalias() += w.Rs.topLeftCorner(ng, nu).transpose() * w.Rs.topLeftCorner(ng, nu);
     bool factored = false;
-    for (int attempt = 0; attempt < 12 && !factored; ++attempt) {
+    // (Up to 12 factorizations: the deadline is read between them.)
+    for (int attempt = 0; attempt < 12 && !factored && !past_deadline(w); ++attempt) {
       Kr = H;
       Kr.diagonal().array() += shift;
       Eigen::Ref<Eigen::MatrixXd> kref = w.Kp.topLeftCorner(nu, nu);

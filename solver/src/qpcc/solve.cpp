@@ -239,8 +239,18 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   // (Also when resuming, from the unfinished iterate's modes: it solved more ticks than leaving the
   // budget to the resumed iteration, random nc = 8 under a 500 µs limit 660 against 590 of 1020,
   // measured before the resume kept the multipliers and the inner loop's place.)
+  // Under a time limit it gets half the budget: a warm polish that fails (from a stopped iterate's
+  // modes, or when the active set changed) could spend it all, and the augmented Lagrangian,
+  // set up after it, then overran the limit by its set-up and one iteration (~150 µs at 16
+  // contacts) and made no progress for the next tick to resume.
   w.pfree_angles = true;
-  if (st.polish && warm_entry && w.polish_valid && try_polish()) return finish(Status::Solved, true);
+  if (st.polish && warm_entry && w.polish_valid) {
+    const auto deadline = w.deadline;
+    if (w.has_deadline) w.deadline = t_start + (deadline - t_start) / 2;
+    const bool polished = try_polish();
+    w.deadline = deadline;
+    if (polished) return finish(Status::Solved, true);
+  }
 
   w.GtG.noalias() = w.G.transpose() * w.G;
   if (!detail::all_finite(w.GtG)) return fail(Status::NumericalFailure);

@@ -139,6 +139,8 @@ struct SolverSummary {
   std::array<std::array<double, 3>, kMaxContacts> contact_impulse{};  // N·s, world
 };
 
+inline constexpr std::size_t kSolverStatusSlots = 8;
+
 // Counters and state readable from any thread while the loop runs (each field atomic on its own).
 struct CoreDiagnostics {
   Mode mode = Mode::kConfigured;
@@ -156,6 +158,9 @@ struct CoreDiagnostics {
   std::array<std::uint64_t, kFaultKindCount> occurrences{};
   std::int64_t state_age_ns = 0;
   SolverSummary solver{};
+  // Ticks whose solve ended with each solver status (index: qpcc::Status; solved, max_iterations,
+  // time_limit, ...), over every tick the controller ran a solve.
+  std::array<std::uint64_t, kSolverStatusSlots> solver_status_ticks{};
   HistogramSummary solve_time{};  // the controller's step, over every tick it ran
   // Age of the state each tick ran on (tick time - state stamp), over every tick that had one.
   HistogramSummary state_age{};
@@ -216,6 +221,7 @@ class DaemonCore final : public TickHandler {
   std::atomic<std::int64_t> state_age_{0};
   // Last controller report, one atomic per field.
   std::atomic<bool> rep_valid_{false};
+  std::array<std::atomic<std::uint64_t>, kSolverStatusSlots> status_ticks_{};  // written by the tick only
   std::atomic<std::uint32_t> rep_status_{0}, rep_solver_{0}, rep_inner_{0}, rep_outer_{0}, rep_nc_{0};
   std::atomic<double> rep_primal_{0}, rep_dual_{0}, rep_compl_{0};
   std::array<std::atomic<std::uint8_t>, kMaxContacts> rep_mode_{};
