@@ -47,6 +47,12 @@ double pct(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
 }
 
+// Problem `seed` of the cold sets (na = 12, m = 18): random rows or 4 rigid feet.
+Problem independent_problem(int seed, Eigen::Index nc, bool patch) {
+  std::mt19937 rng(static_cast<unsigned>(1234 + seed));
+  return patch ? test::patch_problem(rng, nc) : test::random_problem(rng, 12, nc, 18, true);
+}
+
 // Cold solves of `count` independent problems (seeds 0..count-1): how many end Solved, and their
 // median time. A controller solves cold on its first tick and after a reset only, but a cold solve
 // that fails leaves the next warm start nothing good to start from.
@@ -54,8 +60,7 @@ void report_cold(const char* name, Eigen::Index nc, bool patch, bool polish, int
   std::vector<double> t;
   int solved = 0;
   for (int seed = 0; seed < count; ++seed) {
-    std::mt19937 rng(static_cast<unsigned>(1234 + seed));
-    const Problem p = patch ? test::patch_problem(rng, nc) : test::random_problem(rng, 12, nc, 18, true);
+    const Problem p = independent_problem(seed, nc, patch);
     Solver solver(p.dims());
     solver.problem = p;
     solver.settings.polish = polish;
@@ -79,8 +84,7 @@ void report_time_limited(const char* name, Eigen::Index nc, bool patch, double l
   double longest = 0;
   std::vector<double> first;
   for (int seed = 0; seed < count; ++seed) {
-    std::mt19937 rng(static_cast<unsigned>(1234 + seed));
-    const Problem p = patch ? test::patch_problem(rng, nc) : test::random_problem(rng, 12, nc, 18, true);
+    const Problem p = independent_problem(seed, nc, patch);
     Solver solver(p.dims());
     solver.problem = p;
     solver.settings.time_limit_us = limit_us;

@@ -463,6 +463,33 @@ TEST(Controller, JointLimitBrakingSlowsAJointBeforeItsLimit) {
   EXPECT_EQ(key, "joint_limits.braking");
 }
 
+// The solver's time limit is the tick's: with joint-limit rows the second solve gets what the
+// first left (at least a tenth of the limit; how much is timing, not asserted here). With 1 ns
+// both solves stop after one iteration, the step is not converged but finite, and the limit the
+// controller holds is the configured one again after the tick.
+TEST(Controller, JointLimitResolveSharesTheTimeLimit) {
+  const std::string path = panda_with_joint_limits("{enabled: true, weight: 1.0e4, braking: 150}");
+  Controller c = Controller::from_yaml(path);
+  std::filesystem::remove(path);
+  qpcc::Settings limited = c.settings().solver;
+  limited.time_limit_us = 1e-3;
+  c.set_solver_settings(limited);
+  State s = c.make_state();
+  s.q = panda_home(c);
+  s.q[3] = c.model().upper_position_limit[3] - 0.005;
+  s.v.setZero();
+  s.v[3] = 2.0;
+  Controller::Targets t = c.make_targets();
+  c.hold(s, t);
+  Command cmd = c.make_command();
+  EXPECT_EQ(c.step(s, t, cmd), StepStatus::kNotConverged);
+  EXPECT_EQ(cmd.diagnostics.solves, 2) << "the braking row was added";
+  EXPECT_EQ(cmd.diagnostics.solver_status, qpcc::Status::TimeLimit);
+  EXPECT_EQ(cmd.diagnostics.iterations, 2) << "one iteration per solve";
+  EXPECT_EQ(c.solver_settings().time_limit_us, 1e-3);
+  EXPECT_TRUE(cmd.tau.allFinite());
+}
+
 // target.weight_scale: a task configured but off until a target switches it on. The sanding's
 // pad_shear (the pad's force in world axes toward (0, 0, f)) starts at 0, the other tasks at 1;
 // switched on at rest its rows pull the pad's shear to zero: the predicted tangential force of

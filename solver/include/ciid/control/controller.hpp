@@ -189,6 +189,8 @@ class Controller {
   [[nodiscard]] const dynamics::Data& data() const noexcept { return *data_; }
   [[nodiscard]] const qpcc::Problem& problem() const noexcept { return solver_.problem; }
   [[nodiscard]] const qpcc::Results& results() const noexcept { return solver_.results; }
+  // The settings the solver runs with between steps (a step may change them for its second solve).
+  [[nodiscard]] const qpcc::Settings& solver_settings() const noexcept { return solver_.settings; }
   [[nodiscard]] int na() const noexcept { return na_; }
   [[nodiscard]] const Eigen::VectorXd& torque_limit() const noexcept { return torque_limit_; }
 
