@@ -47,12 +47,6 @@ double pct(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
 }
 
-// Problem `seed` of the cold sets (na = 12, m = 18): random rows or 4 rigid feet.
-Problem independent_problem(int seed, Eigen::Index nc, bool patch) {
-  std::mt19937 rng(static_cast<unsigned>(1234 + seed));
-  return patch ? test::patch_problem(rng, nc) : test::random_problem(rng, 12, nc, 18, true);
-}
-
 // Cold solves of `count` independent problems (seeds 0..count-1): how many end Solved, and their
 // median time. A controller solves cold on its first tick and after a reset only, but a cold solve
 // that fails leaves the next warm start nothing good to start from.
@@ -60,7 +54,7 @@ void report_cold(const char* name, Eigen::Index nc, bool patch, bool polish, int
   std::vector<double> t;
   int solved = 0;
   for (int seed = 0; seed < count; ++seed) {
-    const Problem p = independent_problem(seed, nc, patch);
+    const Problem p = make_sequence(12, nc, 18, 0, static_cast<unsigned>(1234 + seed), patch).base;
     Solver solver(p.dims());
     solver.problem = p;
     solver.settings.polish = polish;
@@ -84,16 +78,15 @@ void report_time_limited(const char* name, Eigen::Index nc, bool patch, double l
   double longest = 0;
   std::vector<double> first;
   for (int seed = 0; seed < count; ++seed) {
-    const Problem p = independent_problem(seed, nc, patch);
-    Solver solver(p.dims());
-    solver.problem = p;
+    const Sequence seq = make_sequence(12, nc, 18, ticks, static_cast<unsigned>(1234 + seed), patch);
+    Solver solver(seq.base.dims());
+    solver.problem = seq.base;
     solver.settings.time_limit_us = limit_us;
     int first_solved = -1;
     for (int k = 0; k <= ticks; ++k) {
-      if (k > 0) {  // the bench's sequence (make_sequence), tick k - 1
-        solver.problem.b = p.b * (1 + 0.02 * std::sin(0.01 * (k - 1)));
-        solver.problem.g = p.g;
-        solver.problem.g.array() += 0.005 * std::sin(0.02 * (k - 1));
+      if (k > 0) {  // tick k - 1 of its sequence
+        solver.problem.b = seq.b[static_cast<std::size_t>(k - 1)];
+        solver.problem.g = seq.g[static_cast<std::size_t>(k - 1)];
       }
       const Status st = solver.solve();
       solved += st == Status::Solved;

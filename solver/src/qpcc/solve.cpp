@@ -273,6 +273,8 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
 
   const bool warm = st.warm_start && w.warm_valid && w.pen.allFinite() && w.rho_v.allFinite() &&
                     (w.pen.array() > 0).all() && (w.rho_v.array() > 0).all();
+  const bool resumed = resuming && warm;
+  const Workspace::OuterLoopState& at = w.resume_at;
   if (!warm) {
     xh.setZero();
     xh.head(na) = xh.head(na).array().max(lo).min(hi).matrix();
@@ -283,7 +285,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
     w.rho_bcl.setOnes();
     w.pen_prof.setOnes();
     w.rho_prof.setOnes();
-  } else if (!resuming) {
+  } else if (!resumed) {
     // Keep the iterate, multipliers and mode profile; the BCL raises start over, since penalties
     // ratcheted up by earlier ticks would only make the inner loop stiffer.
     w.pen_bcl.setOnes();
@@ -340,26 +342,25 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
     for (Index i = 0; i < ns; ++i) m = std::max(m, w.rho_bcl[i]);
     return m;
   };
-  const bool resumed = resuming && warm;
-  double mu_bcl = resumed ? w.resume_mu : st.penalty_increase * max_ratio();
-  double eta_k = resumed ? w.resume_eta : st.bcl_eta_init / std::pow(mu_bcl, st.bcl_alpha);
-  double omega_k = resumed ? w.resume_omega : st.bcl_omega_init / mu_bcl;
+  double mu_bcl = resumed ? at.mu : st.penalty_increase * max_ratio();
+  double eta_k = resumed ? at.eta : st.bcl_eta_init / std::pow(mu_bcl, st.bcl_alpha);
+  double omega_k = resumed ? at.omega : st.bcl_omega_init / mu_bcl;
   const double eps_floor = std::max(st.eps_rel, 1e-15);
 
   Status status = Status::MaxIterations;
   bool stop = false;
   // Polish attempts from the iterate once its active set has been stable for a while.
-  int stable = resumed ? w.resume_stable : 0;
-  int next_polish = resumed ? w.resume_next_polish : std::max(1, st.polish_stable_iter);
-  bool free_tried = resumed && w.resume_free_tried;
+  int stable = resumed ? at.stable : 0;
+  int next_polish = resumed ? at.next_polish : std::max(1, st.polish_stable_iter);
+  bool free_tried = resumed && at.free_tried;
   // Where a stop at the time limit left the inner loop (0: before an outer iteration).
-  int resume_inner = resumed ? w.resume_inner : 0;
+  int resume_inner = resumed ? at.inner : 0;
   double dscale = 0;
   int inner = 0;
   while (!stop) {
     // Scale of the gradient terms for the relative inner tolerance (fixed within the inner loop).
     if (resume_inner > 0) {
-      dscale = w.resume_dscale;
+      dscale = at.dscale;
       inner = resume_inner;
       resume_inner = 0;
     } else {
@@ -505,16 +506,16 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
     // Everything the next warm solve needs to go on as if this one had not stopped: with the same
     // problem, a chain of limited solves makes the iterations of one unlimited solve.
     w.resume = true;
-    w.resume_inner = inner;
-    w.resume_dscale = dscale;
+    w.resume_at = {.mu = mu_bcl,
+                   .eta = eta_k,
+                   .omega = omega_k,
+                   .dscale = dscale,
+                   .inner = inner,
+                   .stable = stable,
+                   .next_polish = next_polish,
+                   .free_tried = free_tried};
     w.resume_y = y;
     w.resume_ys = ys;
-    w.resume_mu = mu_bcl;
-    w.resume_eta = eta_k;
-    w.resume_omega = omega_k;
-    w.resume_stable = stable;
-    w.resume_next_polish = next_polish;
-    w.resume_free_tried = free_tried;
   }
   return finish(status, false);
 }

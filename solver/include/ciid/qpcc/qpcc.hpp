@@ -184,9 +184,13 @@ struct Workspace {
   // goes on from it (penalty raises, BCL tolerances, polish schedule) instead of starting the
   // schedule over: a solve that needs several ticks' budgets then gets them, one tick at a time.
   bool resume = false;
-  double resume_mu = 0, resume_eta = 0, resume_omega = 0, resume_dscale = 0;
-  int resume_inner = 0, resume_stable = 0, resume_next_polish = 0;
-  bool resume_free_tried = false;
+  struct OuterLoopState {
+    double mu = 0, eta = 0, omega = 0;  // BCL raise factor and tolerances
+    double dscale = 0;                  // the inner loop's gradient scale
+    int inner = 0;                      // inner iterations made (0: stopped between outer ones)
+    int stable = 0, next_polish = 0;    // the polish schedule
+    bool free_tried = false;
+  } resume_at{};
   Eigen::VectorXd resume_y, resume_ys;  // the multipliers before the returned copies moved them
   // Splitting copies, multipliers and penalties carried between solves.
   Eigen::VectorXd xhat;  // (λ̂a, λ̂c): na + 3nc
