@@ -483,9 +483,12 @@ TEST(DaemonQpcc, TimeLimitedTicksSendTheIterateAndStayActive) {
 
   Rig r({"controller.solver.time_limit_us=0.001"});
   ASSERT_NO_FATAL_FAILURE(r.activate());
+  std::size_t allocations = 0;
   for (int k = 0; k < 50; ++k) {
     ASSERT_NO_FATAL_FAILURE(r.sim_step());
+    test::start_counting_allocations();  // the limited, resumed solves and the counts included
     r.tick();
+    allocations += test::stop_counting_allocations();
     ASSERT_EQ(r.core->mode(), Mode::kActive) << k;
     ASSERT_NO_FATAL_FAILURE(expect_sane(r, k));
     const control::Diagnostics& d = r.ctrl->last_command().diagnostics;
@@ -499,6 +502,7 @@ TEST(DaemonQpcc, TimeLimitedTicksSendTheIterateAndStayActive) {
   EXPECT_GT(sent, 0.1);
   // Counted by outcome in the diagnostics (ciidd's status line shows them).
   const CoreDiagnostics diag = r.core->diagnostics();
+  EXPECT_EQ(allocations, 0u);
   EXPECT_GE(diag.solver_status_ticks[static_cast<std::size_t>(qpcc::Status::TimeLimit)], 50u);
   EXPECT_EQ(diag.solver_status_ticks[static_cast<std::size_t>(qpcc::Status::Solved)], 0u);
 }
