@@ -560,6 +560,7 @@ void Controller::remap_warm_start() noexcept {
     // A solve stopped by its time limit is not gone on with across a change of contacts: its
     // kept outer-loop state (multipliers, where the inner loop was) is by slot.
     w.resume = false;
+    w.pfa_count = 0;  // nor is the free-angle polish's warm start (its rows are by slot too)
     ws_xhat_ = w.xhat;
     ws_y_ = w.y;
     ws_shat_ = w.shat;

@@ -375,6 +375,18 @@ double objective_of(Workspace& w, const Eigen::VectorXd& x) {
 // on success leaves the piece's solution in w.px, w.ps, w.nu as evaluate() does.
 enum class FreeAngles { Converged, Changed, Failed };
 
+// The free-angle warm start (Workspace::pfa_*) was left on the current guess's piece.
+bool free_angle_warm_matches(const Workspace& w) noexcept {
+  return w.pfa_count > 0 && w.pfa_tied == w.ptied && w.pfa_tied_sign == w.ptied_sign &&
+         w.pfa_modes == w.pmodes && w.pfa_corner == w.pcorner && w.pfa_act == w.pact;
+}
+
+// Relative Levenberg–Marquardt shift of a warm call's first step: with the last multipliers the
+// bare Hessian factors, but its full step overshot a slowly slipping contact past zero speed into
+// a piece that failed (random nc = 16: 180 more ticks ran the augmented Lagrangian); the shift a
+// cold call climbs to (1e-2) cost a step a tick more.
+constexpr double kWarmFirstShift = 1e-3;
+
 FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w, const Tolerances& tol,
                              int& solves) {
   constexpr int kMaxNewton = 25;
@@ -420,6 +432,50 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
   };
   const auto objective_u = [&] { return objective_of(w, w.px); };
   double cmax = eval_at(u);
+  // Warm start from the last solves that converged on this piece: their multipliers (from zero,
+  // the first step's Hessian lacks the rows' curvature and needed a shift of 1e-2 to factor), and
+  // the last point moved on by the change between the last two of them when those were the two
+  // solves before this one (a linear predictor: on a slowly varying problem the start is then
+  // within Newton's quadratic range, random nc = 16: 3.4 -> 1.x steps a call). The predictor is
+  // kept only when it meets the rows better than the last point.
+  const bool warm = free_angle_warm_matches(w) && w.pfa_nz == nz && w.pfa_ng == ng;
+  if (warm) {
+    nu_v = w.pfa_nu.head(ng);
+    if (w.pfa_count >= 2 && w.pfa_solve1 + 1 == w.solve_count && w.pfa_solve2 + 2 == w.solve_count) {
+      auto up = w.pzp.head(nu);  // free until the first step
+      for (Index i = 0; i < nu; ++i) {
+        const double d = w.pfa_u1[i] - w.pfa_u2[i];
+        up[i] = u[i] + (i < nz ? d : std::remainder(d, 2 * M_PI));  // (angles: the shorter way)
+      }
+      const double cmax_p = eval_at(up);
+      if (cmax_p < cmax) {
+        u = up;
+        cmax = cmax_p;
+      } else {
+        cmax = eval_at(u);
+      }
+    }
+  }
+  // Kept at convergence for the next solve (the piece's name, its point, its multipliers).
+  const auto keep_warm = [&] {
+    if (warm && w.pfa_solve1 != w.solve_count) {
+      w.pfa_u2.head(nu) = w.pfa_u1.head(nu);
+      w.pfa_solve2 = w.pfa_solve1;
+      w.pfa_count = 2;
+    } else if (!warm) {
+      w.pfa_count = 1;
+      std::copy(w.pmodes.begin(), w.pmodes.end(), w.pfa_modes.begin());
+      std::copy(w.pcorner.begin(), w.pcorner.end(), w.pfa_corner.begin());
+      std::copy(w.pact.begin(), w.pact.end(), w.pfa_act.begin());
+      w.pfa_tied = w.ptied;
+      w.pfa_tied_sign = w.ptied_sign;
+      w.pfa_nz = nz;
+      w.pfa_ng = ng;
+    }
+    w.pfa_u1.head(nu) = u;
+    w.pfa_solve1 = w.solve_count;
+    w.pfa_nu.head(ng) = nu_v;
+  };
   double lm = 0;
   for (int it = 0; it < kMaxNewton; ++it) {
     if (budget_spent(st, w, solves)) return FreeAngles::Failed;
@@ -477,6 +533,7 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
         if (c >= 0) w.nu[r] = -w.pgf[c];
       }
       w.px_prev = w.px;
+      keep_warm();
       return FreeAngles::Converged;
     }
     // ∇x of the Lagrangian (velocity rows only: the eliminated ones hold identically in u).
@@ -532,7 +589,7 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
     // raised after short steps or when the factor fails (H indefinite on the rows' null space). The first
     // step starts a tenth below the previous warm solve's first shift (w.plm): from zero it took ~7 failed
     // factorizations each tick to climb to the ~1e-2 relative a slowly varying piece needs.
-    double shift = std::max(eps, it == 0 ? 0.1 * w.plm : lm);
+    double shift = std::max(eps, it > 0 ? lm : warm ? kWarmFirstShift * tol.base : 0.1 * w.plm);
     // H + Jcᵀ diag(ρ) Jc once (in pHu, H's own storage: H is not needed again this step); each
     // attempt only adds its shift and factors.
     w.Rs.topLeftCorner(ng, nu) = w.rho_r.head(ng).cwiseSqrt().asDiagonal() * Jc;
@@ -547,7 +604,7 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
       factored = llt.info() == Eigen::Success;
       if (!factored) shift = std::max(10 * shift, 1e-8 * tol.base);
     }
-    if (it == 0 && factored) w.plm = shift;
+    if (it == 0 && factored && !warm) w.plm = shift;
     lm = shift;
     ++solves;
     if (!factored) return FreeAngles::Failed;
@@ -1315,8 +1372,21 @@ PolishOutcome polish(const Problem& p, const Settings& settings, Workspace& w) n
   int early_sticks = static_cast<int>(w.dims.nc);
   while (!budget_spent(st, w, out.solves)) {
     if (!evaluated) {
-      bool ok = evaluate(p, w, tol, out.solves);
-      if (!ok && w.pfree_angles && !w.psearch && any_angle(p, w)) {
+      const bool free_angles = w.pfree_angles && !w.psearch && any_angle(p, w);
+      // A piece the last free-angle call converged on was empty at fixed angles then: its solve
+      // there would fail again (random nc = 16: 8 of 80 µs a tick), so the free angles go first,
+      // and the fixed ones are tried only when they fail.
+      const bool free_first = free_angles && free_angle_warm_matches(w);
+      bool ok = false;
+      if (free_first) {
+        w.ptheta0 = w.ptheta;
+        const FreeAngles fa = free_angle_newton(p, st, w, tol, out.solves);
+        if (fa == FreeAngles::Changed) continue;
+        ok = fa == FreeAngles::Converged;
+        if (!ok) w.ptheta = w.ptheta0;
+      }
+      if (!ok) ok = evaluate(p, w, tol, out.solves);
+      if (!ok && free_angles && !free_first) {
         // Empty at these angles: let the sliding directions follow the velocities.
         w.ptheta0 = w.ptheta;
         const FreeAngles fa = free_angle_newton(p, st, w, tol, out.solves);

@@ -133,6 +133,13 @@ void init(const Problem& problem, Workspace& w, Results& r) {
   for (Eigen::VectorXd* v : {&w.pcv, &w.pnu}) v->setZero(nrow);
   w.pthidx.assign(static_cast<std::size_t>(d.nc), -1);
   w.prowg.assign(static_cast<std::size_t>(nrow), -1);
+  w.pfa_count = 0;
+  w.pfa_modes.assign(static_cast<std::size_t>(d.nc), Mode::Break);
+  w.pfa_corner.assign(static_cast<std::size_t>(d.nc), 0);
+  w.pfa_act.assign(static_cast<std::size_t>(d.na), 0);
+  for (Eigen::VectorXd* v : {&w.pfa_u1, &w.pfa_u2}) v->setZero(n);
+  w.pfa_nu.setZero(nrow);
+  w.solve_count = 0;
   w.bx.setZero(n);
   w.by.setZero(n);
   w.bs.setZero(n3);
@@ -194,6 +201,7 @@ void reset_warm_start(Workspace& w) noexcept {
   w.warm_valid = false;
   w.polish_valid = false;
   w.resume = false;
+  w.pfa_count = 0;
 }
 
 }  // namespace ciid::qpcc

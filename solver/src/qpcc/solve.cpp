@@ -105,6 +105,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
     w.warm_valid = false;
     w.resume = false;
     w.polish_valid = false;
+    w.pfa_count = 0;
     r.status = s;
     r.solve_time_us = elapsed_us();
     return s;
@@ -151,9 +152,11 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   // Going on from a solve its time limit stopped (Workspace::resume).
   const bool resuming = warm_entry && w.resume;
   w.resume = false;
+  ++w.solve_count;
   if (!warm_entry) {  // a cold solve does not depend on the previous ones
     w.plm = 0;
     w.pH_keep_valid = false;
+    w.pfa_count = 0;
   }
   // Nor does it use angle Hessians kept between its own polish attempts: its pieces change from
   // one attempt to the next (the bench's cold solves at 8 contacts did worse with them).

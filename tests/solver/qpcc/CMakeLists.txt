@@ -15,5 +15,5 @@ if(TARGET ciid)
 endif()
 
 # The polish's internals (solver/src/qpcc/polish.hpp): the analytic angle Hessian.
-ciid_add_test(NAME test_qpcc_polish SOURCES polish_test.cpp LIBS ciid::solver)
+ciid_add_test(NAME test_qpcc_polish SOURCES polish_test.cpp LIBS ciid::solver ALLOC_COUNTER)
 target_include_directories(test_qpcc_polish PRIVATE ${PROJECT_SOURCE_DIR}/solver/src/qpcc)

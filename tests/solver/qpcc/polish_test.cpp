@@ -2,7 +2,7 @@
 // against central differences of the envelope gradient, each point solved afresh: random pieces
 // (random modes, angles, held corners and tied actuators) of random, Go2-sized, Panda-sized and
 // rigid-feet problems, and the solutions' own pieces at perturbed angles. And the free-angle
-// Newton's shift carried between warm solves only.
+// Newton's shift carried between warm solves only, and its warm start between solves.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "alloc_counter.hpp"
 #include "ciid/qpcc/qpcc.hpp"
 #include "polish.hpp"
 #include "qpcc_test_utils.hpp"
@@ -315,4 +316,61 @@ TEST(QpccPolish, OneSlidingAngleIgnoresTheKeptHessian) {
       EXPECT_EQ(on.objective[k], off.objective[k]) << "seed " << seed << " tick " << k;
     }
   }
+}
+
+// The free-angle Newton's warm start between solves (Workspace::pfa_*): on random nc = 16, whose
+// pieces are empty at fixed angles on every tick, the last solves' multipliers and the point they
+// predict reach the same optima as a Newton started afresh on every tick (its warm state dropped
+// before each solve), at least as many ticks solved, in about half the polish solves (measured
+// 752 against 1455; each also cheaper: no failed factorization on the first step), and without
+// allocating.
+TEST(QpccPolish, FreeAngleWarmStartReachesTheSameOptimaInFewerSolves) {
+  std::mt19937 rng(1234);
+  const Problem base = ciid::qpcc::test::random_problem(rng, 12, 16, 18, true);
+  constexpr int kTicks = 200, kCounted = 10;  // allocations counted from the warm ticks on
+  SequenceRun run[2];
+  std::size_t allocations = 0;
+  for (const int kept : {0, 1}) {
+    Solver s(base.dims());
+    s.problem = base;
+    run[kept].status.reserve(kTicks);
+    run[kept].objective.reserve(kTicks);
+    for (int k = 0; k < kTicks; ++k) {
+      if (k == kCounted) {
+        ciid::test::start_counting_allocations();
+        Eigen::internal::set_is_malloc_allowed(false);
+      }
+      s.problem.b = base.b * (1 + 0.02 * std::sin(0.01 * k));
+      s.problem.g = base.g;
+      s.problem.g.array() += 0.005 * std::sin(0.02 * k);
+      if (kept == 0) s.work.pfa_count = 0;
+      run[kept].status.push_back(s.solve());
+      run[kept].objective.push_back(s.results.objective);
+      run[kept].solves += s.results.polish_solves;
+    }
+    Eigen::internal::set_is_malloc_allowed(true);
+    const std::size_t counted = ciid::test::stop_counting_allocations();
+    if (kept == 1) allocations = counted;
+  }
+  int solved[2] = {0, 0}, compared = 0;
+  double worst = 0;  // relative objective difference
+  const auto uz = [](int k) { return static_cast<std::size_t>(k); };
+  for (int k = 0; k < kTicks; ++k) {
+    for (const int kept : {0, 1}) solved[kept] += run[kept].status[uz(k)] == Status::Solved;
+    if (run[0].status[uz(k)] != Status::Solved || run[1].status[uz(k)] != Status::Solved) continue;
+    ++compared;
+    const double f0 = run[0].objective[uz(k)], f1 = run[1].objective[uz(k)];
+    worst = std::max(worst, std::abs(f1 - f0) / (1 + std::abs(f0)));
+    // The same optimum to the polish's tolerance: its rows are met to ~1e-9 of their scale, which
+    // moves the objective by their multipliers times that (measured: up to ~2e-9 relative).
+    EXPECT_NEAR(f1, f0, 1e-8 * (1 + std::abs(f0))) << "tick " << k;
+  }
+  std::printf(
+      "random nc = 16, %d warm ticks: solved %d afresh, %d kept; polish solves %ld afresh, %ld kept; "
+      "objectives apart by %.1e relative at most\n",
+      kTicks, solved[0], solved[1], run[0].solves, run[1].solves, worst);
+  EXPECT_GE(compared, 180);
+  EXPECT_GE(solved[1], solved[0]);
+  EXPECT_LT(static_cast<double>(run[1].solves), 0.6 * static_cast<double>(run[0].solves));
+  EXPECT_EQ(allocations, 0u);
 }

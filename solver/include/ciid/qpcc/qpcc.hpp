@@ -278,6 +278,18 @@ struct Workspace {
   Eigen::VectorXd pcv, pnu;                 // na + 5nc: row values, multipliers of the step
   std::vector<Eigen::Index> pthidx, prowg;  // nc: angle's index in u (−1 none); rows: index in pgrow
   double plm = 0;  // its Levenberg–Marquardt shift at the first step of the last call (warm solves)
+  // Its warm start between solves (a controller's ticks): the last two solves that converged on one
+  // piece, named by its guess (modes, corners, actuator bounds, tied bound) and sizes, with their
+  // points u (pfa_u1 the last, pfa_u2 the one before, when pfa_count is 2) and the last one's row
+  // multipliers. pfa_solve1 / 2: their solve_count. Dropped with the warm start.
+  int pfa_count = 0;
+  std::uint64_t pfa_solve1 = 0, pfa_solve2 = 0;
+  Eigen::Index pfa_nz = -1, pfa_ng = -1, pfa_tied = -1;
+  signed char pfa_tied_sign = 0;
+  std::vector<Mode> pfa_modes;
+  std::vector<signed char> pfa_corner, pfa_act;
+  Eigen::VectorXd pfa_u1, pfa_u2, pfa_nu;  // n, n, na + 5nc
+  std::uint64_t solve_count = 0;           // solves started on this workspace
   // Set during the neighbourhood search only: its polishes may also tie a bound to the angles and
   // release the bounds of an inconsistent piece (the polishes of a plain solve fail fast there and
   // let the augmented Lagrangian go on, which more often ends solved).
