@@ -436,8 +436,8 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
   // the first step's Hessian lacks the rows' curvature and needed a shift of 1e-2 to factor), and
   // the last point moved on by the change between the last two of them when those were the two
   // solves before this one (a linear predictor: on a slowly varying problem the start is then
-  // within Newton's quadratic range, random nc = 16: 3.4 -> 1.x steps a call). The predictor is
-  // kept only when it meets the rows better than the last point.
+  // within Newton's quadratic range: random nc = 16, 3.5 -> 2.1 steps a tick on average, 1 on most). The
+  // predictor is kept only when it meets the rows better than the last point.
   const bool warm = free_angle_warm_matches(w) && w.pfa_nz == nz && w.pfa_ng == ng;
   if (warm) {
     nu_v = w.pfa_nu.head(ng);
