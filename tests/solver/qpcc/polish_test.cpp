@@ -374,3 +374,44 @@ TEST(QpccPolish, FreeAngleWarmStartReachesTheSameOptimaInFewerSolves) {
   EXPECT_LT(static_cast<double>(run[1].solves), 0.6 * static_cast<double>(run[0].solves));
   EXPECT_EQ(allocations, 0u);
 }
+
+// Two sliding points of one rigid body: a pad pressed on a table by a 7-joint arm and slid along
+// x, both points loaded (test::pad_problem). Their directions are nearly equal and tied by the
+// body, which makes the angle Hessian nearly singular (eigenvalues ~2e4 and ~0.2 measured on the
+// flat sanding pad, docs/qpcc.md). Every warm tick of 10 seeds × 300 is solved by the polish
+// alone, with the differences and with the analytic Hessian, both points sliding, NCP-feasible.
+// (With three points, 17 of 3,000 ticks fall back to the augmented Lagrangian: docs/qpcc.md.)
+TEST(QpccPolish, TwoSlidingPointsOfOneRigidPadAreSolvedWarm) {
+  for (const bool analytic : {false, true}) {
+    long solves = 0;
+    for (unsigned seed = 1; seed <= 10; ++seed) {
+      std::mt19937 rng(seed);
+      const Problem base = ciid::qpcc::test::pad_problem(rng, 2, 0.01, 1e-3);
+      Solver s(base.dims());
+      s.problem = base;
+      s.settings.polish_analytic_hessian = analytic;
+      for (int k = 0; k < 300; ++k) {
+        s.problem.b = base.b;
+        s.problem.b.head(6).array() += 0.01 * std::sin(0.01 * k);
+        s.problem.g = base.g;
+        s.problem.g.array() += 0.0005 * std::sin(0.02 * k);
+        const Status st = s.solve();
+        if (k == 0) continue;  // cold
+        const Results& r = s.results;
+        ASSERT_EQ(st, Status::Solved) << "seed " << seed << " tick " << k << " analytic " << analytic;
+        EXPECT_EQ(r.iterations_inner, 0) << "seed " << seed << " tick " << k << " analytic " << analytic;
+        ASSERT_EQ(r.modes[0], Mode::Slide) << "seed " << seed << " tick " << k;
+        ASSERT_EQ(r.modes[1], Mode::Slide) << "seed " << seed << " tick " << k;
+        // Nearly one direction (the pad spins at 0.01 rad/s while sliding at ~5 cm/s).
+        const double a0 = std::atan2(r.sigma[1], r.sigma[0]), a1 = std::atan2(r.sigma[4], r.sigma[3]);
+        EXPECT_LT(std::abs(std::remainder(a0 - a1, 2 * M_PI)), 0.05) << "seed " << seed << " tick " << k;
+        const double scale =
+            1 + r.lambda_c.lpNorm<Eigen::Infinity>() * (1 + r.sigma.lpNorm<Eigen::Infinity>());
+        EXPECT_LE(r.complementarity, 1e-6 * scale) << "seed " << seed << " tick " << k;
+        solves += r.polish_solves;
+      }
+    }
+    std::printf("pad on two sliding points, %s Hessian: %.2f polish solves a warm tick\n",
+                analytic ? "analytic" : "difference", static_cast<double>(solves) / (10.0 * 299.0));
+  }
+}

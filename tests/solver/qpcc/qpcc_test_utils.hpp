@@ -112,6 +112,56 @@ inline Problem patch_problem(std::mt19937& rng, Index nc) {
   return p;
 }
 
+// A 7-joint arm (random inverse mass, end-effector Jacobian I + 0.3·N(0,1)) pressing one rigid pad
+// on a table with nc points on a circle of radius 3 cm, and sliding it: task rows for the pad's
+// twist (toward 5 cm/s along x and a spin about z), the pads' total normal impulse (toward 20 N
+// over a 1 ms tick) and the posture; λc regularized (Wc) toward an equal share of the load. The
+// points move with one rigid body (v_p = v + ω × p), so with all of them sliding their directions
+// are nearly equal and tied together.
+inline Problem pad_problem(std::mt19937& rng, Index nc, double spin, double wc) {
+  std::normal_distribution<double> N(0, 1);
+  const Index na = 7, nv = 7, m = 6 + 1 + 7, ns = 3 * nc;
+  const double dt = 1e-3, load = 20 * dt;
+  Problem p(Dims{na, nc, m});
+  const auto randm = [&](Index r, Index c) { return gaussian_matrix(rng, N, r, c); };
+  const Eigen::MatrixXd Minv = random_inverse_mass(rng, N, nv);
+  const Eigen::MatrixXd Jee = Eigen::MatrixXd::Identity(6, nv) + 0.3 * randm(6, nv);
+  Eigen::MatrixXd Jc(ns, nv);
+  for (Index i = 0; i < nc; ++i) {
+    const double a = 2 * M_PI * static_cast<double>(i) / static_cast<double>(nc);
+    const Eigen::Vector3d r(0.03 * std::cos(a), 0.03 * std::sin(a), 0);
+    Eigen::Matrix3d rx;
+    rx << 0, -r.z(), r.y(), r.z(), 0, -r.x(), -r.y(), r.x(), 0;
+    Jc.middleRows(3 * i, 3) = Jee.topRows(3) - rx * Jee.bottomRows(3);
+  }
+  Eigen::MatrixXd Jt = Eigen::MatrixXd::Zero(m, nv);
+  Jt.topRows(6) = Jee;
+  Jt.bottomRows(7) = 0.1 * Eigen::MatrixXd::Identity(7, 7);
+  p.A = Jt * Minv;
+  p.B = Jt * Minv * Jc.transpose();
+  // Row 6: the normal load, 0.5 (Σ λ_N − load) (velocity units, like the twist rows).
+  p.B.row(6).setZero();
+  for (Index i = 0; i < nc; ++i) p.B(6, 3 * i + 2) = 0.5;
+  p.C = Jc * Minv;
+  p.D = Jc * Minv * Jc.transpose();
+  const Eigen::VectorXd vfree = 0.01 * randm(nv, 1);
+  Eigen::VectorXd target = Eigen::VectorXd::Zero(m);
+  target.head(6) << 0.05, 0, 0, 0, 0, spin;
+  p.b = Jt * vfree - target;
+  p.b[6] = -0.5 * load;
+  p.g = Jc * vfree;
+  for (Index i = 0; i < nc; ++i) {
+    p.g[3 * i + 2] -= 0.001;  // pressed in a little
+    p.lambda_c_ref[3 * i + 2] = load / static_cast<double>(nc);
+  }
+  p.mu.setConstant(0.4);
+  p.Wa.setConstant(1e-4);
+  p.Wc.setConstant(wc);
+  p.lambda_a_min.setConstant(-1);
+  p.lambda_a_max.setConstant(1);
+  return p;
+}
+
 inline double objective(const Problem& p, const Eigen::VectorXd& x) {
   const Index na = p.dims().na;
   const Eigen::VectorXd r = p.A * x.head(na) + p.B * x.tail(x.size() - na) + p.b;
