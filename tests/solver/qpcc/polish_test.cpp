@@ -2,7 +2,8 @@
 // against central differences of the envelope gradient, each point solved afresh: random pieces
 // (random modes, angles, held corners and tied actuators) of random, Go2-sized, Panda-sized and
 // rigid-feet problems, and the solutions' own pieces at perturbed angles. And the free-angle
-// Newton's shift carried between warm solves only, and its warm start between solves.
+// Newton's shift carried between warm solves only, its warm start between solves, and a rigid pad
+// sliding on two points.
 #include <gtest/gtest.h>
 
 #include <algorithm>
