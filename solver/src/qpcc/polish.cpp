@@ -586,9 +586,9 @@ FreeAngles free_angle_newton(const Problem& p, const Settings& st, Workspace& w,
     // Levenberg–Marquardt shift: dropped after a full step (the next factor tries the bare
     // Hessian, climbing from there if it fails; lowering it tenfold a step instead kept the steps
     // short near the solution: random nc = 16, 7 -> 5 solves a tick, 114 -> 78 µs, the same optima),
-    // raised after short steps or when the factor fails (H indefinite on the rows' null space). The first
-    // step starts a tenth below the previous warm solve's first shift (w.plm): from zero it took ~7 failed
-    // factorizations each tick to climb to the ~1e-2 relative a slowly varying piece needs.
+    // raised after short steps or when the factor fails (H indefinite on the rows' null space). A cold
+    // call's first step starts a tenth below the previous warm solve's first shift (w.plm): from zero it took
+    // ~7 failed factorizations each tick to climb to the ~1e-2 relative a slowly varying piece needs.
     double shift = std::max(eps, it > 0 ? lm : warm ? kWarmFirstShift * tol.base : 0.1 * w.plm);
     // H + Jcᵀ diag(ρ) Jc once (in pHu, H's own storage: H is not needed again this step); each
     // attempt only adds its shift and factors.
@@ -1378,22 +1378,20 @@ PolishOutcome polish(const Problem& p, const Settings& settings, Workspace& w) n
       // and the fixed ones are tried only when they fail.
       const bool free_first = free_angles && free_angle_warm_matches(w);
       bool ok = false;
-      if (free_first) {
+      // The free-angle Newton on the guess (its angles back when it fails); false when it changed
+      // the guess, which the loop then starts over from.
+      const auto free_angle_solve = [&] {
         w.ptheta0 = w.ptheta;
         const FreeAngles fa = free_angle_newton(p, st, w, tol, out.solves);
-        if (fa == FreeAngles::Changed) continue;
+        if (fa == FreeAngles::Changed) return false;
         ok = fa == FreeAngles::Converged;
         if (!ok) w.ptheta = w.ptheta0;
-      }
+        return true;
+      };
+      if (free_first && !free_angle_solve()) continue;
       if (!ok) ok = evaluate(p, w, tol, out.solves);
-      if (!ok && free_angles && !free_first) {
-        // Empty at these angles: let the sliding directions follow the velocities.
-        w.ptheta0 = w.ptheta;
-        const FreeAngles fa = free_angle_newton(p, st, w, tol, out.solves);
-        if (fa == FreeAngles::Changed) continue;
-        ok = fa == FreeAngles::Converged;
-        if (!ok) w.ptheta = w.ptheta0;
-      }
+      // Empty at these angles: let the sliding directions follow the velocities.
+      if (!ok && free_angles && !free_first && !free_angle_solve()) continue;
       if (!ok) {
         // An inconsistent piece (more independent rows than unknowns, e.g. a guess with most
         // actuators at bounds): drop the actuator bounds once, the primal corrections then add

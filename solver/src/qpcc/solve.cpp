@@ -81,8 +81,10 @@ void solve_factored(const Workspace& w, Eigen::VectorXd& v) {
 }
 
 // MᵀM into out: the lower triangle by a symmetric rank update, mirrored. Half the products of a
-// general one (bench "4 feet nc = 16": EᵀE was 7 of a 27 µs tick, now 5) and, as the kernel sums
-// in the same order, the same numbers.
+// general one (bench "4 feet nc = 16": EᵀE was 7 of a 27 µs tick, now 5), and exactly symmetric,
+// which the general product often is not. Its lower triangle equals the general product's except
+// at small sizes (measured, M of 1–80 × 1–90: 88 of 7200 differ, all with ≤ 8 rows and ≤ 7 columns,
+// where that one sums coefficient by coefficient).
 void gram(const Eigen::MatrixXd& M, Eigen::MatrixXd& out) noexcept {
   out.setZero();
   out.selfadjointView<Eigen::Lower>().rankUpdate(M.transpose());
@@ -111,10 +113,7 @@ Status solve(const Problem& p, const Settings& st, Workspace& w, Results& r) noe
   r.warm_started = false;
   const auto fail = [&](Status s) {
     zero_results(r);
-    w.warm_valid = false;
-    w.resume = false;
-    w.polish_valid = false;
-    w.pfa_count = 0;
+    reset_warm_start(w);  // nothing of a failed solve is gone on from
     r.status = s;
     r.solve_time_us = elapsed_us();
     return s;
